@@ -4,6 +4,8 @@
 //! share their corner pixels. Only corners are traced at first; a square whose
 //! corners agree is filled without tracing, one whose corners disagree is split
 //! into four (tracing its edge midpoints and centre), down to single pixels.
+//! A fill writes its square without the right and bottom edges, which the
+//! next square fills, so each pixel is written once.
 //! Squares at the right and bottom edge of a frame whose size is not a multiple
 //! of the square size are narrower; the same rule handles them.
 //!
@@ -320,15 +322,28 @@ impl Block<'_> {
         }
     }
 
-    /// Pixel rows `y0..=y1` of a rect that lie in this band, as grid rows.
+    /// The grid rows a fill of `r` writes: its own, up to the next square's
+    /// (the shared edge is that square's), and only those in this band.
     fn rows(&self, r: Rect) -> core::ops::RangeInclusive<usize> {
-        r.y0 as usize..=(r.y1 as usize).min(self.rows - 1)
+        let last = self.y as usize + r.y1 as usize + 1 == self.tracer.height as usize;
+        let y_end = if last || r.y1 == r.y0 { r.y1 } else { r.y1 - 1 };
+        r.y0 as usize..=(y_end as usize).min(self.rows - 1)
+    }
+
+    /// The last grid column a fill of `r` writes: like [`Block::rows`], the
+    /// right edge belongs to the next square, except at the frame's edge.
+    /// Each pixel is filled once, which keeps the fills short (8, not 9, pixels
+    /// a row for square 8: one packet of lanes for the textured fill).
+    fn last_column(&self, r: Rect) -> usize {
+        let last = self.x as usize + r.x1 as usize + 1 == self.width;
+        (if last || r.x1 == r.x0 { r.x1 } else { r.x1 - 1 }) as usize
     }
 
     fn fill_flat(&mut self, r: Rect, rgb: u32) {
+        let x_end = self.last_column(r);
         for gy in self.rows(r) {
             let row = gy * self.width + self.x as usize;
-            self.out[row + r.x0 as usize..=row + r.x1 as usize].fill(rgb);
+            self.out[row + r.x0 as usize..=row + x_end].fill(rgb);
         }
     }
 
@@ -340,6 +355,7 @@ impl Block<'_> {
         let (c00, c10, c01, c11) = (ch(&c[0]), ch(&c[1]), ch(&c[2]), ch(&c[3]));
         // `(d · k) / n` for n ≤ 64 without a division.
         let part = |d: i32, k: usize, n: usize| ((d as i64 * k as i64 * RECIP[n] as i64) >> 16) as i32;
+        let x_end = self.last_column(r);
         for gy in self.rows(r) {
             let dy = gy - r.y0 as usize;
             let edge = |a: [i32; 3], b: [i32; 3]| -> [i32; 3] { core::array::from_fn(|k| a[k] + part(b[k] - a[k], dy, h)) };
@@ -348,7 +364,7 @@ impl Block<'_> {
             // Half a step of 8 bits for rounding to the nearest channel value.
             let mut v = left.map(|x| x + (1 << 15));
             let row = gy * self.width + self.x as usize + r.x0 as usize;
-            for p in &mut self.out[row..=row + w] {
+            for p in &mut self.out[row..=row + x_end - r.x0 as usize] {
                 *p = crate::color::pack((v[0] >> 16) as u32, (v[1] >> 16) as u32, (v[2] >> 16) as u32);
                 for k in 0..3 {
                     v[k] += step[k];
@@ -376,12 +392,13 @@ impl Block<'_> {
         let (c00, c10, c01, c11) = (channels(&c[0]), channels(&c[1]), channels(&c[2]), channels(&c[3]));
         let (color, color2) = (V3::<Baseline>::splat(tex.color), V3::splat(tex.color2 - tex.color));
         let inv_scale = Baseline::splat(tex.inv_scale);
+        let x_end = self.last_column(r);
         for gy in self.rows(r) {
             let fy = if h > 0.0 { (gy - r.y0 as usize) as f32 / h } else { 0.0 };
             let left: [f32; 10] = core::array::from_fn(|k| c00[k] + (c01[k] - c00[k]) * fy);
             let right: [f32; 10] = core::array::from_fn(|k| c10[k] + (c11[k] - c10[k]) * fy);
             let row = gy * self.width + self.x as usize;
-            for x0 in (r.x0 as usize..=r.x1 as usize).step_by(LANES) {
+            for x0 in (r.x0 as usize..=x_end).step_by(LANES) {
                 let fx = Baseline::gather(|i| if w > 0.0 { ((x0 + i) as f32 - r.x0 as f32) / w } else { 0.0 });
                 let at = |k: usize| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx;
                 let factor = V3::new(at(0), at(1), at(2));
@@ -390,7 +407,7 @@ impl Block<'_> {
                 let (parity, _) = checker(V3::new(at(6) * inv_w, at(7) * inv_w, at(8) * inv_w), inv_scale);
                 let lin = ((color + color2 * parity).mul_v(factor) + rest) * fade;
                 let (red, green, blue) = (encode(lin.x), encode(lin.y), encode(lin.z));
-                let n = (r.x1 as usize + 1 - x0).min(LANES);
+                let n = (x_end + 1 - x0).min(LANES);
                 for i in 0..n {
                     self.out[row + x0 + i] = pack(red[i], green[i], blue[i]);
                 }
