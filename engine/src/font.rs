@@ -65,11 +65,13 @@ const ART: &[(u8, [&str; 7])] = &[
     (b' ', [".....", ".....", ".....", ".....", ".....", ".....", "....."]),
 ];
 
-/// Printable ASCII, 7 rows of 5 bits (bit 4 = leftmost column) per glyph.
+/// Printable ASCII, 7 rows of 5 bits (bit 4 = leftmost column) per glyph;
+/// characters without art hold the `?` glyph, so a look-up is one index.
 static GLYPHS: [[u8; 7]; 96] = compile_art();
 
 const fn compile_art() -> [[u8; 7]; 96] {
     let mut out = [[0u8; 7]; 96];
+    let mut known = [false; 96];
     let mut g = 0;
     while g < ART.len() {
         let (ch, rows) = ART[g];
@@ -86,16 +88,24 @@ const fn compile_art() -> [[u8; 7]; 96] {
             }
             y += 1;
         }
+        known[(ch - 32) as usize] = true;
         g += 1;
+    }
+    let unknown = out[(b'?' - 32) as usize];
+    let mut i = 0;
+    while i < 96 {
+        if !known[i] {
+            out[i] = unknown;
+        }
+        i += 1;
     }
     out
 }
 
 /// The bit rows of the glyph shown for byte `c`.
 pub fn glyph(c: u8) -> &'static [u8; 7] {
-    let c = c.to_ascii_uppercase();
-    let known = ART.iter().any(|(k, _)| *k == c);
-    &GLYPHS[(if known { c } else { b'?' } - 32) as usize]
+    let i = (c.to_ascii_uppercase() as usize).wrapping_sub(32);
+    GLYPHS.get(i).unwrap_or(&GLYPHS[(b'?' - 32) as usize])
 }
 
 /// A line of text placed on a frame, in pixels.
@@ -192,6 +202,9 @@ mod tests {
     fn art_is_complete_and_distinct() {
         assert_eq!(glyph(b'a'), glyph(b'A'), "lower case maps to upper case");
         assert_eq!(glyph(b'~'), glyph(b'?'), "unknown maps to ?");
+        for c in [0, 9, 31, 127, 128, 255] {
+            assert_eq!(glyph(c), glyph(b'?'), "byte {c} maps to ?");
+        }
         assert_eq!(glyph(b' '), &[0; 7]);
         for (i, (a, _)) in ART.iter().enumerate() {
             for (b, _) in &ART[i + 1..] {
