@@ -40,11 +40,14 @@ pub enum Rule {
     /// Thesis ch. 3.4: equal colours fill flat; else equal object ids along the
     /// ray path and equal light states fill by bilinear interpolation.
     Thesis,
-    /// The thesis rule, but the light states of secondary hits and nearness
-    /// to highlights must agree too, even when the colours are equal; where
-    /// only the primary hit's texture cell differs, the texture is evaluated
-    /// per pixel instead of splitting (thesis ch. 4 names texture detail
-    /// between corners as what its rule loses).
+    /// The thesis rule split in two. Hard features (objects along the path,
+    /// cast shadows and texture cells at every hit) must agree even when the
+    /// colours are equal, down to single pixels; soft ones (terminators,
+    /// highlights and nearness to them, at every hit) down to
+    /// [`SOFT_SPAN`]. Where only the primary hit's texture cell differs, the
+    /// texture is evaluated per pixel instead of splitting (thesis ch. 4
+    /// names texture detail and small highlights between corners as what its
+    /// rule loses).
     Improved,
 }
 
@@ -58,20 +61,31 @@ pub enum Fill {
     Split,
 }
 
-/// The refinement rule: how a square with corners `c` is completed.
-pub fn classify(rule: Rule, c: &[Sample; 4]) -> Fill {
+/// Largest square side, in pixels, that the improved rule fills across a
+/// soft feature (the terminator of a light, the edge of a highlight or of
+/// the area near one): diffuse and specular terms fade smoothly across them,
+/// so bilinear light there is within a step or two, while tracing such edges
+/// pixel by pixel takes many points.
+pub const SOFT_SPAN: u32 = 2;
+
+/// The refinement rule: how a square with corners `c` and longer side `span`
+/// pixels is completed.
+pub fn classify(rule: Rule, c: &[Sample; 4], span: u32) -> Fill {
     let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(&c[0]));
-    let same_path = same(|s| s.ids) && same(|s| s.lights);
     match rule {
         Rule::Thesis if same(|s| s.rgb) => Fill::Flat,
-        Rule::Thesis if same_path => Fill::Bilinear,
-        Rule::Improved if same_path && same(|s| s.detail) => match (same(|s| s.cell), same(|s| s.rgb)) {
-            (true, true) => Fill::Flat,
-            (true, false) => Fill::Bilinear,
-            // Same object all round (the ids agree), in other cells.
-            (false, _) => Fill::Textured,
-        },
-        _ => Fill::Split,
+        Rule::Thesis if same(|s| s.ids) && same(|s| s.lights) => Fill::Bilinear,
+        Rule::Thesis => Fill::Split,
+        Rule::Improved => {
+            let (hard, soft) = (same(|s| s.ids) && same(|s| s.detail), same(|s| s.soft));
+            match (hard && (soft || span <= SOFT_SPAN), same(|s| s.cell), same(|s| s.rgb)) {
+                (false, _, _) => Fill::Split,
+                (true, true, true) => Fill::Flat,
+                (true, true, false) => Fill::Bilinear,
+                // Same object all round (the ids agree), in other cells.
+                (true, false, _) => Fill::Textured,
+            }
+        }
     }
 }
 
@@ -272,7 +286,7 @@ impl Block<'_> {
                 }
                 let at = |x: u8, y: u8| s.samples[y as usize * GRID + x as usize];
                 let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
-                match classify(self.settings.rule, &c) {
+                match classify(self.settings.rule, &c, w.max(h) as u32) {
                     Fill::Flat => self.fill_flat(r, c[0].rgb),
                     Fill::Bilinear => self.fill_bilinear(r, &c),
                     Fill::Textured => self.fill_textured(r, &c),
@@ -458,23 +472,42 @@ mod tests {
     fn thesis_rule() {
         let a = sample(0x102030, 1, 1, 7);
         // Equal colours fill flat even across different objects.
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x102030, 2, 0, 0)]), Fill::Flat);
+        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x102030, 2, 0, 0)], 8), Fill::Flat);
         // Same path and lights: bilinear; detail is ignored by the thesis rule.
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 1, 9)]), Fill::Bilinear);
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 2, 1, 7)]), Fill::Split, "ids differ");
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 2, 7)]), Fill::Split, "light states differ");
+        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 1, 9)], 8), Fill::Bilinear);
+        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 2, 1, 7)], 8), Fill::Split, "ids differ");
+        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 2, 7)], 8), Fill::Split, "light states differ");
+        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 2, 7)], 2), Fill::Split, "at any size");
     }
 
     #[test]
     fn improved_rule_also_needs_equal_detail() {
         let a = sample(0x102030, 1, 1, 7);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, a]), Fill::Flat);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x405060, 1, 1, 7)]), Fill::Bilinear);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 1, 1, 8)]), Fill::Split, "equal colours, other secondary detail");
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 2, 1, 7)]), Fill::Split, "equal colours, other object");
+        assert_eq!(classify(Rule::Improved, &[a, a, a, a], 8), Fill::Flat);
+        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x405060, 1, 1, 7)], 8), Fill::Bilinear);
+        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 1, 1, 8)], 8), Fill::Split, "equal colours, other hard detail");
+        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 1, 1, 8)], 1), Fill::Split, "hard detail at any size");
+        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 2, 1, 7)], 8), Fill::Split, "equal colours, other object");
         let other_cell = Sample { cell: 5, ..a };
-        assert_eq!(classify(Rule::Improved, &[a, a, other_cell, a]), Fill::Textured, "same object, other texture cell");
-        assert_eq!(classify(Rule::Thesis, &[a, a, other_cell, a]), Fill::Flat, "the thesis rule sees equal colours");
+        assert_eq!(classify(Rule::Improved, &[a, a, other_cell, a], 8), Fill::Textured, "same object, other texture cell");
+        assert_eq!(classify(Rule::Thesis, &[a, a, other_cell, a], 8), Fill::Flat, "the thesis rule sees equal colours");
+    }
+
+    #[test]
+    fn improved_rule_resolves_soft_features_to_soft_span() {
+        let a = sample(0x102030, 1, 1, 7);
+        let highlight = Sample { rgb: 0x405060, soft: 2, ..a };
+        let near = Sample { soft: 4, ..a };
+        for span in [SOFT_SPAN + 1, 8, 64] {
+            assert_eq!(classify(Rule::Improved, &[a, a, a, highlight], span), Fill::Split, "highlight edge, span {span}");
+            assert_eq!(classify(Rule::Improved, &[a, near, a, a], span), Fill::Split, "equal colours, span {span}");
+        }
+        for span in 1..=SOFT_SPAN {
+            assert_eq!(classify(Rule::Improved, &[a, a, a, highlight], span), Fill::Bilinear, "highlight edge, span {span}");
+            assert_eq!(classify(Rule::Improved, &[a, near, a, a], span), Fill::Flat, "equal colours, span {span}");
+            let shadowed = Sample { detail: 9, ..highlight };
+            assert_eq!(classify(Rule::Improved, &[a, a, shadowed, a], span), Fill::Split, "hard and soft, span {span}");
+        }
     }
 
     fn thesis_frame(w: u32, h: u32) -> Frame<'static> {

@@ -54,9 +54,15 @@ pub struct Sample {
     pub lights: u32,
     /// Hash of the texture cell of the primary hit.
     pub cell: u32,
-    /// Hash of texture cells of secondary hits, their light states, and
-    /// nearness to highlights: what the improved rule compares as well.
+    /// Hash of the hard features along the path that the thesis rule does
+    /// not see: cast shadows at every hit and texture cells of secondary
+    /// hits. The improved rule compares it instead of `lights`.
     pub detail: u32,
+    /// Hash of the soft features along the path: facing each light,
+    /// highlights and nearness to them, at every hit. Diffuse and specular
+    /// terms fade smoothly across them, so the improved rule resolves them
+    /// only to a few pixels.
+    pub soft: u32,
     /// Id of the primary hit ([`MISS_ID`] for the sky).
     pub object: u32,
     /// The linear colour is `base ∘ base_factor + rest`, where `base` is the
@@ -85,6 +91,7 @@ struct Trail<R: Real> {
     lights: [u32; LANES],
     cell: [u32; LANES],
     detail: [u32; LANES],
+    soft: [u32; LANES],
     object: [u32; LANES],
     base: V3<R>,
     base_factor: V3<R>,
@@ -97,7 +104,7 @@ impl<R: Real> Trail<R> {
     fn new() -> Self {
         let zero = V3::zero();
         let none = [0; LANES];
-        Trail { ids: none, lights: none, cell: none, detail: none, object: [MISS_ID; LANES], base: zero, base_factor: zero, texture_q: zero, texture_w: R::splat(0.0) }
+        Trail { ids: none, lights: none, cell: none, detail: none, soft: none, object: [MISS_ID; LANES], base: zero, base_factor: zero, texture_q: zero, texture_w: R::splat(0.0) }
     }
 
     /// The samples of the first `out.len()` lanes; `color` is their total
@@ -114,6 +121,7 @@ impl<R: Real> Trail<R> {
                 lights: self.lights[i],
                 cell: self.cell[i],
                 detail: self.detail[i],
+                soft: self.soft[i],
                 object: self.object[i],
                 base_factor: [factor[0][i], factor[1][i], factor[2][i]],
                 rest: [rest[0][i], rest[1][i], rest[2][i]],
@@ -615,8 +623,12 @@ impl Tracer {
         // Local colour = base ∘ base_factor + specular.
         let mut base_factor = V3::splat(self.ambient) * pick(|s| s.ambient);
         let mut specular_sum = V3::zero();
+        // Per light, for the signatures: the thesis light state (2 bits), and
+        // for the improved rule the hard feature (cast shadow) apart from the
+        // soft ones (facing the light, highlight, near one), 1 bit each.
         let mut states = [0u32; LANES];
-        let mut near = [0u32; LANES];
+        let mut occluded = [0u32; LANES];
+        let mut soft = [0u32; LANES];
         // Shadow and reflected rays leave from the same point off the surface.
         let outward = offset_origin(p, n);
         for (j, light) in self.lights.iter().enumerate() {
@@ -648,11 +660,12 @@ impl Tracer {
                 let unshadowed = lit & tr.ge(R::splat(1.0));
                 let highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_highlight));
                 let near_highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_near));
-                let (ub, hb, nb) = (unshadowed.bits(), highlight.bits(), near_highlight.bits());
+                let (fb, ub, hb, nb) = (facing.bits(), unshadowed.bits(), highlight.bits(), near_highlight.bits());
                 for i in 0..LANES {
                     let state = if hb >> i & 1 != 0 { LIGHT_HIGHLIGHT } else if ub >> i & 1 != 0 { LIGHT_LIT } else { LIGHT_SHADOW };
                     states[i] |= state << (2 * j);
-                    near[i] |= (nb >> i & 1) << j;
+                    occluded[i] |= ((fb & !ub) >> i & 1) << j;
+                    soft[i] |= ((fb >> i & 1) | (hb >> i & 1) << 1 | (nb >> i & 1) << 2) << (3 * j);
                 }
             }
         }
@@ -685,9 +698,10 @@ impl Tracer {
                     trail.lights[i] = states[i];
                     trail.cell[i] = cell;
                 } else {
-                    trail.detail[i] = mix(mix(trail.detail[i], states[i] | 1 << 16), cell);
+                    trail.detail[i] = mix(trail.detail[i], cell);
                 }
-                trail.detail[i] = mix(trail.detail[i], near[i]);
+                trail.detail[i] = mix(trail.detail[i], occluded[i] | node.kind << 16);
+                trail.soft[i] = mix(trail.soft[i], soft[i]);
             }
         }
 
