@@ -52,7 +52,7 @@ pub struct Sample {
     pub ids: u32,
     /// State of each light at the primary hit, 2 bits per light.
     pub lights: u32,
-    /// Hash of the texture cell of the primary hit.
+    /// Hash of the texture cell of the primary hit (0 on plain surfaces).
     pub cell: u32,
     /// Hash of the hard features along the path that the thesis rule does
     /// not see: cast shadows at every hit and texture cells of secondary
@@ -612,9 +612,16 @@ impl Tracer {
 
         // Texture: a checker in plane coordinates or in sphere-local space.
         let local_p = V3::select(is_sphere, from_center, V3::new(from_center.dot(u), from_center.dot(v), zero));
-        let (parity, cells) = checker(local_p, pick(|s| s.inv_scale));
+        let inv_scale = pick(|s| s.inv_scale);
+        let textured = surface & inv_scale.gt(zero);
         let base_a = pick3(|s| s.color);
-        let base = base_a + (pick3(|s| s.color2) - base_a) * parity;
+        // Most packets hit no textured surface: no checker, and no cells to hash.
+        let (base, cells) = if textured.any() {
+            let (parity, cells) = checker(local_p, inv_scale);
+            (base_a + (pick3(|s| s.color2) - base_a) * parity, Some(cells))
+        } else {
+            (base_a, None)
+        };
 
         let diffuse = pick(|s| s.diffuse);
         let specular = pick(|s| s.specular);
@@ -688,12 +695,23 @@ impl Tracer {
         // nearness to highlights.
         if SIG {
             let surface_bits = surface.bits();
-            let cells = cells.map(|c| c.to_array());
+            // The hash of each lane's texture cell; 0 on plain surfaces.
+            let textured_bits = textured.bits();
+            let cell_hashes: [u32; LANES] = match cells {
+                Some(cells) => {
+                    let cells = cells.map(|c| c.to_array());
+                    core::array::from_fn(|i| {
+                        let hash = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i] as i32 as u32));
+                        if textured_bits >> i & 1 != 0 { hash } else { 0 }
+                    })
+                }
+                None => [0; LANES],
+            };
             for i in 0..LANES {
                 if surface_bits >> i & 1 == 0 {
                     continue;
                 }
-                let cell = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i] as i32 as u32));
+                let cell = cell_hashes[i];
                 if node.kind == KIND_PRIMARY {
                     trail.lights[i] = states[i];
                     trail.cell[i] = cell;
