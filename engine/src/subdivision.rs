@@ -17,7 +17,7 @@
 //! level by level: all points a level needs are traced as one list, so packets
 //! of eight rays stay full.
 
-use crate::color::{encode, pack};
+use crate::color::encode;
 use crate::simd::{Baseline, Real, LANES};
 use crate::tracer::{checker, Sample, Stats, Tracer};
 use crate::vec::V3;
@@ -338,10 +338,10 @@ impl Block<'_> {
 
     /// The grid rows a fill of `r` writes: its own, up to the next square's
     /// (the shared edge is that square's), and only those in this band.
-    fn rows(&self, r: Rect) -> core::ops::RangeInclusive<usize> {
+    fn rows(&self, r: Rect) -> core::ops::Range<usize> {
         let last = self.y as usize + r.y1 as usize + 1 == self.tracer.height as usize;
         let y_end = if last || r.y1 == r.y0 { r.y1 } else { r.y1 - 1 };
-        r.y0 as usize..=(y_end as usize).min(self.rows - 1)
+        r.y0 as usize..(y_end as usize).min(self.rows - 1) + 1
     }
 
     /// The last grid column a fill of `r` writes: like [`Block::rows`], the
@@ -386,45 +386,61 @@ impl Block<'_> {
             }
         }
     }
-}
 
-impl Block<'_> {
-    /// Bilinear interpolation of the smooth parts of the corners' colours
-    /// (`base ∘ factor + rest`) with the checker re-evaluated per pixel from
-    /// perspective-correct texture coordinates; eight pixels at a time.
+    /// The checker re-evaluated per pixel from perspective-correct texture
+    /// coordinates, eight pixels at a time, over bilinear light: each corner
+    /// is shaded and encoded on both colours of the checker (`base ∘ factor
+    /// + rest`), and the pixel's cell picks which of the two interpolated
+    /// colours it shows.
     fn fill_textured(&mut self, r: Rect, c: &[Sample; 4]) {
         let Some(tex) = self.tracer.checker(c[0].object) else {
             return self.fill_bilinear(r, c);
         };
-        let fade = Baseline::splat(self.tracer.fade());
-        let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
-        // The ten interpolated channels of each corner.
-        let channels = |s: &Sample| -> [f32; 10] {
-            let (a, b, q) = (s.base_factor, s.rest, s.texture_q);
-            [a[0], a[1], a[2], b[0], b[1], b[2], q[0], q[1], q[2], s.texture_w]
+        // Lane k: corner k % 4 on checker colour k / 4.
+        let base = V3::<Baseline>::select(Baseline::gather(|k| (k / 4) as f32).gt(Baseline::splat(0.5)), V3::splat(tex.color2), V3::splat(tex.color));
+        let lane = |f: fn(&Sample) -> [f32; 3]| V3::<Baseline>::new(
+            Baseline::gather(|k| f(&c[k % 4])[0]),
+            Baseline::gather(|k| f(&c[k % 4])[1]),
+            Baseline::gather(|k| f(&c[k % 4])[2]),
+        );
+        let lin = (base.mul_v(lane(|s| s.base_factor)) + lane(|s| s.rest)) * Baseline::splat(self.tracer.fade());
+        let (red, green, blue) = (encode(lin.x), encode(lin.y), encode(lin.z));
+
+        // Channel k (red, green, blue, then the texture coordinates over
+        // depth and 1 / depth) of each corner.
+        let channels = |i: usize| -> [f32; 10] {
+            let (e, t) = (&c[i], [red, green, blue]);
+            let (q, w) = (e.texture_q, e.texture_w);
+            let e = |k: usize, j: usize| t[k][i + j] as f32;
+            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
         };
-        let (c00, c10, c01, c11) = (channels(&c[0]), channels(&c[1]), channels(&c[2]), channels(&c[3]));
-        let (color, color2) = (V3::<Baseline>::splat(tex.color), V3::splat(tex.color2 - tex.color));
+        let (c00, c10, c01, c11) = (channels(0), channels(1), channels(2), channels(3));
         let inv_scale = Baseline::splat(tex.inv_scale);
+        let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
+        let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.last_column(r);
+        let half = Baseline::splat(0.5);
         for gy in self.rows(r) {
-            let fy = if h > 0.0 { (gy - r.y0 as usize) as f32 / h } else { 0.0 };
+            let fy = (gy - r.y0 as usize) as f32 * inv_h;
             let left: [f32; 10] = core::array::from_fn(|k| c00[k] + (c01[k] - c00[k]) * fy);
             let right: [f32; 10] = core::array::from_fn(|k| c10[k] + (c11[k] - c10[k]) * fy);
             let row = gy * self.width + self.x as usize;
-            for x0 in (r.x0 as usize..=x_end).step_by(LANES) {
-                let fx = Baseline::gather(|i| if w > 0.0 { ((x0 + i) as f32 - r.x0 as f32) / w } else { 0.0 });
+            let mut x0 = r.x0 as usize;
+            while x0 <= x_end {
+                let fx = (Baseline::gather(|i| i as f32) + Baseline::splat((x0 - r.x0 as usize) as f32)) * Baseline::splat(inv_w);
                 let at = |k: usize| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx;
-                let factor = V3::new(at(0), at(1), at(2));
-                let rest = V3::new(at(3), at(4), at(5));
-                let inv_w = at(9).recip();
-                let (parity, _) = checker(V3::new(at(6) * inv_w, at(7) * inv_w, at(8) * inv_w), inv_scale);
-                let lin = ((color + color2 * parity).mul_v(factor) + rest) * fade;
-                let (red, green, blue) = (encode(lin.x), encode(lin.y), encode(lin.z));
+                let inv_depth = at(9).recip();
+                let (parity, _) = checker(V3::new(at(6) * inv_depth, at(7) * inv_depth, at(8) * inv_depth), inv_scale);
+                let odd = parity.gt(half);
+                // The pixel's encoded channels, rounded, packed as 0x00RRGGBB
+                // (exact in f32: below 2^24).
+                let channel = |k: usize| (Baseline::select(odd, at(k + 3), at(k)) + half).floor();
+                let rgb = (channel(0) * Baseline::splat(65536.0) + channel(1) * Baseline::splat(256.0) + channel(2)).value_as_bits().to_array();
                 let n = (x_end + 1 - x0).min(LANES);
-                for i in 0..n {
-                    self.out[row + x0 + i] = pack(red[i], green[i], blue[i]);
+                for (p, v) in self.out[row + x0..row + x0 + n].iter_mut().zip(rgb) {
+                    *p = v.to_bits();
                 }
+                x0 += LANES;
             }
         }
     }
