@@ -11,7 +11,8 @@ include!(concat!(env!("OUT_DIR"), "/srgb.rs"));
 pub fn encode<R: Real>(c: R) -> [u32; LANES] {
     // `max` first: it maps NaN to 0, then `min` caps infinities.
     let x = c.max(R::splat(0.0)).min(R::splat(1.0)) * R::splat((SRGB.len() - 1) as f32) + R::splat(0.5);
-    x.to_array().map(|x| SRGB[(x as usize).min(SRGB.len() - 1)] as u32)
+    // Truncated in the vector: the indices are 0 ..= len - 1.
+    x.value_as_bits().to_array().map(|i| SRGB[(i.to_bits() as usize).min(SRGB.len() - 1)] as u32)
 }
 
 /// Packs 8-bit channels as `0x00RRGGBB`, the layout of the frame buffers.
