@@ -557,12 +557,13 @@ impl Tracer {
         let zero = R::splat(0.0);
         let ray = &node.ray;
         let (t, id) = self.closest_hit(ray, if node.kind == KIND_PRIMARY { pixels } else { &EVERYWHERE });
-        let id_lanes = id.to_array();
+        // Ids are small integers held in float lanes; converted in the vector.
+        let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
         if SIG {
             let active_bits = node.active.bits();
             for (i, (h, &id)) in trail.ids.iter_mut().zip(&id_lanes).enumerate() {
                 if active_bits >> i & 1 != 0 {
-                    *h = mix(*h, id as u32 * 4 + node.kind);
+                    *h = mix(*h, id * 4 + node.kind);
                 }
             }
         }
@@ -577,7 +578,7 @@ impl Tracer {
         let mut local = V3::select(missed, sky, V3::zero());
         if is_light.any() {
             let light_color = V3::gather(|i| {
-                let l = (id_lanes[i] as u32).wrapping_sub(LIGHT_ID) as usize;
+                let l = id_lanes[i].wrapping_sub(LIGHT_ID) as usize;
                 self.lights.get(l).map_or(Vec3::ZERO, |l| l.color)
             });
             local = V3::select(is_light, light_color, local);
@@ -687,7 +688,7 @@ impl Tracer {
             trail.base_factor = V3::select(surface, base_factor, V3::zero());
             trail.texture_q = V3::select(surface, local_p * w, V3::zero());
             trail.texture_w = R::select(surface, w, R::splat(0.0));
-            trail.object = id_lanes.map(|id| id as u32);
+            trail.object = id_lanes;
         }
 
         // Thesis: light states of the primary hit. Improved rule also: the
@@ -791,9 +792,9 @@ struct Lanes<'a> {
 
 impl<'a> Lanes<'a> {
     #[inline(always)]
-    fn new<R: Real>(surfaces: &'a [Surface; MAX_OBJECTS], id: R, id_lanes: [f32; LANES], surface: R::M) -> Self {
+    fn new<R: Real>(surfaces: &'a [Surface; MAX_OBJECTS], id: R, id_lanes: [u32; LANES], surface: R::M) -> Self {
         let first = (surface.bits().trailing_zeros() as usize).min(LANES - 1);
-        let uniform = id.eq(R::splat(id_lanes[first])).all();
+        let uniform = id.eq(R::splat(id_lanes[first] as f32)).all();
         let of = |i: usize| &surfaces[(id_lanes[if uniform { first } else { i }] as usize).min(MAX_OBJECTS - 1)];
         Lanes { surfaces: core::array::from_fn(of), uniform }
     }
