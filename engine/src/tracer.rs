@@ -700,9 +700,10 @@ impl Tracer {
             let textured_bits = textured.bits();
             let cell_hashes: [u32; LANES] = match cells {
                 Some(cells) => {
-                    let cells = cells.map(|c| c.to_array());
+                    // Cells are integral floats (clamped to ±1e6): converted in the vector.
+                    let cells = cells.map(|c| c.value_as_bits().to_array().map(f32::to_bits));
                     core::array::from_fn(|i| {
-                        let hash = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i] as i32 as u32));
+                        let hash = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i]));
                         if textured_bits >> i & 1 != 0 { hash } else { 0 }
                     })
                 }
