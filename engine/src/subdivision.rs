@@ -70,8 +70,8 @@ pub const SOFT_SPAN: u32 = 2;
 
 /// The refinement rule: how a square with corners `c` and longer side `span`
 /// pixels is completed.
-pub fn classify(rule: Rule, c: &[Sample; 4], span: u32) -> Fill {
-    let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(&c[0]));
+pub fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
+    let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(c[0]));
     match rule {
         Rule::Thesis if same(|s| s.rgb) => Fill::Flat,
         Rule::Thesis if same(|s| s.ids) && same(|s| s.lights) => Fill::Bilinear,
@@ -284,12 +284,12 @@ impl Block<'_> {
                 if w <= 1 && h <= 1 {
                     continue;
                 }
-                let at = |x: u8, y: u8| s.samples[y as usize * GRID + x as usize];
+                let at = |x: u8, y: u8| &s.samples[y as usize * GRID + x as usize];
                 let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
-                match classify(self.settings.rule, &c, w.max(h) as u32) {
+                match classify(self.settings.rule, c, w.max(h) as u32) {
                     Fill::Flat => self.fill_flat(r, c[0].rgb),
-                    Fill::Bilinear => self.fill_bilinear(r, &c),
-                    Fill::Textured => self.fill_textured(r, &c),
+                    Fill::Bilinear => self.fill_bilinear(r, c),
+                    Fill::Textured => self.fill_textured(r, c),
                     Fill::Split => {
                         let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
                         let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
@@ -363,10 +363,10 @@ impl Block<'_> {
 
     /// Bilinear interpolation of the corner colours in 16.16 fixed point:
     /// down the left and right edges, then across each row in constant steps.
-    fn fill_bilinear(&mut self, r: Rect, c: &[Sample; 4]) {
+    fn fill_bilinear(&mut self, r: Rect, c: [&Sample; 4]) {
         let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
         let ch = |s: &Sample| crate::color::unpack(s.rgb).map(|v| (v as i32) << 16);
-        let (c00, c10, c01, c11) = (ch(&c[0]), ch(&c[1]), ch(&c[2]), ch(&c[3]));
+        let (c00, c10, c01, c11) = (ch(c[0]), ch(c[1]), ch(c[2]), ch(c[3]));
         // `(d · k) / n` for n ≤ 64 without a division.
         let part = |d: i32, k: usize, n: usize| ((d as i64 * k as i64 * RECIP[n] as i64) >> 16) as i32;
         let x_end = self.last_column(r);
@@ -392,16 +392,16 @@ impl Block<'_> {
     /// is shaded and encoded on both colours of the checker (`base ∘ factor
     /// + rest`), and the pixel's cell picks which of the two interpolated
     /// colours it shows.
-    fn fill_textured(&mut self, r: Rect, c: &[Sample; 4]) {
+    fn fill_textured(&mut self, r: Rect, c: [&Sample; 4]) {
         let Some(tex) = self.tracer.checker(c[0].object) else {
             return self.fill_bilinear(r, c);
         };
         // Lane k: corner k % 4 on checker colour k / 4.
         let base = V3::<Baseline>::select(Baseline::gather(|k| (k / 4) as f32).gt(Baseline::splat(0.5)), V3::splat(tex.color2), V3::splat(tex.color));
         let lane = |f: fn(&Sample) -> [f32; 3]| V3::<Baseline>::new(
-            Baseline::gather(|k| f(&c[k % 4])[0]),
-            Baseline::gather(|k| f(&c[k % 4])[1]),
-            Baseline::gather(|k| f(&c[k % 4])[2]),
+            Baseline::gather(|k| f(c[k % 4])[0]),
+            Baseline::gather(|k| f(c[k % 4])[1]),
+            Baseline::gather(|k| f(c[k % 4])[2]),
         );
         let lin = (base.mul_v(lane(|s| s.base_factor)) + lane(|s| s.rest)) * Baseline::splat(self.tracer.fade());
         let (red, green, blue) = (encode(lin.x), encode(lin.y), encode(lin.z));
@@ -409,7 +409,7 @@ impl Block<'_> {
         // Channel k (red, green, blue, then the texture coordinates over
         // depth and 1 / depth) of each corner.
         let channels = |i: usize| -> [f32; 10] {
-            let (e, t) = (&c[i], [red, green, blue]);
+            let (e, t) = (c[i], [red, green, blue]);
             let (q, w) = (e.texture_q, e.texture_w);
             let e = |k: usize, j: usize| t[k][i + j] as f32;
             [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
@@ -488,25 +488,25 @@ mod tests {
     fn thesis_rule() {
         let a = sample(0x102030, 1, 1, 7);
         // Equal colours fill flat even across different objects.
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x102030, 2, 0, 0)], 8), Fill::Flat);
+        assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x102030, 2, 0, 0)].each_ref(), 8), Fill::Flat);
         // Same path and lights: bilinear; detail is ignored by the thesis rule.
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 1, 9)], 8), Fill::Bilinear);
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 2, 1, 7)], 8), Fill::Split, "ids differ");
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 2, 7)], 8), Fill::Split, "light states differ");
-        assert_eq!(classify(Rule::Thesis, &[a, a, a, sample(0x405060, 1, 2, 7)], 2), Fill::Split, "at any size");
+        assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 1, 9)].each_ref(), 8), Fill::Bilinear);
+        assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 2, 1, 7)].each_ref(), 8), Fill::Split, "ids differ");
+        assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 2, 7)].each_ref(), 8), Fill::Split, "light states differ");
+        assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 2, 7)].each_ref(), 2), Fill::Split, "at any size");
     }
 
     #[test]
     fn improved_rule_also_needs_equal_detail() {
         let a = sample(0x102030, 1, 1, 7);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, a], 8), Fill::Flat);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x405060, 1, 1, 7)], 8), Fill::Bilinear);
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 1, 1, 8)], 8), Fill::Split, "equal colours, other hard detail");
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 1, 1, 8)], 1), Fill::Split, "hard detail at any size");
-        assert_eq!(classify(Rule::Improved, &[a, a, a, sample(0x102030, 2, 1, 7)], 8), Fill::Split, "equal colours, other object");
+        assert_eq!(classify(Rule::Improved, [a, a, a, a].each_ref(), 8), Fill::Flat);
+        assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x405060, 1, 1, 7)].each_ref(), 8), Fill::Bilinear);
+        assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 8), Fill::Split, "equal colours, other hard detail");
+        assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 1), Fill::Split, "hard detail at any size");
+        assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 2, 1, 7)].each_ref(), 8), Fill::Split, "equal colours, other object");
         let other_cell = Sample { cell: 5, ..a };
-        assert_eq!(classify(Rule::Improved, &[a, a, other_cell, a], 8), Fill::Textured, "same object, other texture cell");
-        assert_eq!(classify(Rule::Thesis, &[a, a, other_cell, a], 8), Fill::Flat, "the thesis rule sees equal colours");
+        assert_eq!(classify(Rule::Improved, [a, a, other_cell, a].each_ref(), 8), Fill::Textured, "same object, other texture cell");
+        assert_eq!(classify(Rule::Thesis, [a, a, other_cell, a].each_ref(), 8), Fill::Flat, "the thesis rule sees equal colours");
     }
 
     #[test]
@@ -515,14 +515,14 @@ mod tests {
         let highlight = Sample { rgb: 0x405060, soft: 2, ..a };
         let near = Sample { soft: 4, ..a };
         for span in [SOFT_SPAN + 1, 8, 64] {
-            assert_eq!(classify(Rule::Improved, &[a, a, a, highlight], span), Fill::Split, "highlight edge, span {span}");
-            assert_eq!(classify(Rule::Improved, &[a, near, a, a], span), Fill::Split, "equal colours, span {span}");
+            assert_eq!(classify(Rule::Improved, [a, a, a, highlight].each_ref(), span), Fill::Split, "highlight edge, span {span}");
+            assert_eq!(classify(Rule::Improved, [a, near, a, a].each_ref(), span), Fill::Split, "equal colours, span {span}");
         }
         for span in 1..=SOFT_SPAN {
-            assert_eq!(classify(Rule::Improved, &[a, a, a, highlight], span), Fill::Bilinear, "highlight edge, span {span}");
-            assert_eq!(classify(Rule::Improved, &[a, near, a, a], span), Fill::Flat, "equal colours, span {span}");
+            assert_eq!(classify(Rule::Improved, [a, a, a, highlight].each_ref(), span), Fill::Bilinear, "highlight edge, span {span}");
+            assert_eq!(classify(Rule::Improved, [a, near, a, a].each_ref(), span), Fill::Flat, "equal colours, span {span}");
             let shadowed = Sample { detail: 9, ..highlight };
-            assert_eq!(classify(Rule::Improved, &[a, a, shadowed, a], span), Fill::Split, "hard and soft, span {span}");
+            assert_eq!(classify(Rule::Improved, [a, a, shadowed, a].each_ref(), span), Fill::Split, "hard and soft, span {span}");
         }
     }
 
