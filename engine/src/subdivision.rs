@@ -361,37 +361,16 @@ impl Block<'_> {
         }
     }
 
-    /// Bilinear interpolation of the corner colours in 16.16 fixed point:
-    /// down the left and right edges, then across each row in constant steps.
+    /// Bilinear interpolation of the corners' encoded colours.
     fn fill_bilinear(&mut self, r: Rect, c: [&Sample; 4]) {
-        let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
-        let ch = |s: &Sample| crate::color::unpack(s.rgb).map(|v| (v as i32) << 16);
-        let (c00, c10, c01, c11) = (ch(c[0]), ch(c[1]), ch(c[2]), ch(c[3]));
-        // `(d · k) / n` for n ≤ 64 without a division.
-        let part = |d: i32, k: usize, n: usize| ((d as i64 * k as i64 * RECIP[n] as i64) >> 16) as i32;
-        let x_end = self.last_column(r);
-        for gy in self.rows(r) {
-            let dy = gy - r.y0 as usize;
-            let edge = |a: [i32; 3], b: [i32; 3]| -> [i32; 3] { core::array::from_fn(|k| a[k] + part(b[k] - a[k], dy, h)) };
-            let (left, right) = (edge(c00, c01), edge(c10, c11));
-            let step: [i32; 3] = core::array::from_fn(|k| part(right[k] - left[k], 1, w));
-            // Half a step of 8 bits for rounding to the nearest channel value.
-            let mut v = left.map(|x| x + (1 << 15));
-            let row = gy * self.width + self.x as usize + r.x0 as usize;
-            for p in &mut self.out[row..=row + x_end - r.x0 as usize] {
-                *p = crate::color::pack((v[0] >> 16) as u32, (v[1] >> 16) as u32, (v[2] >> 16) as u32);
-                for k in 0..3 {
-                    v[k] += step[k];
-                }
-            }
-        }
+        let corners = c.map(|s| crate::color::unpack(s.rgb).map(|v| v as f32));
+        self.fill_with(r, corners, |ch| round_and_pack(ch[0], ch[1], ch[2]));
     }
 
     /// The checker re-evaluated per pixel from perspective-correct texture
-    /// coordinates, eight pixels at a time, over bilinear light: each corner
-    /// is shaded and encoded on both colours of the checker (`base ∘ factor
-    /// + rest`), and the pixel's cell picks which of the two interpolated
-    /// colours it shows.
+    /// coordinates over bilinear light: each corner is shaded and encoded on
+    /// both colours of the checker (`base ∘ factor + rest`), and the pixel's
+    /// cell picks which of the two interpolated colours it shows.
     fn fill_textured(&mut self, r: Rect, c: [&Sample; 4]) {
         let Some(tex) = self.tracer.checker(c[0].object) else {
             return self.fill_bilinear(r, c);
@@ -404,59 +383,58 @@ impl Block<'_> {
             Baseline::gather(|k| f(c[k % 4])[2]),
         );
         let lin = (base.mul_v(lane(|s| s.base_factor)) + lane(|s| s.rest)) * Baseline::splat(self.tracer.fade());
-        let (red, green, blue) = (encode(lin.x), encode(lin.y), encode(lin.z));
-
-        // Channel k (red, green, blue, then the texture coordinates over
-        // depth and 1 / depth) of each corner.
-        let channels = |i: usize| -> [f32; 10] {
-            let (e, t) = (c[i], [red, green, blue]);
-            let (q, w) = (e.texture_q, e.texture_w);
-            let e = |k: usize, j: usize| t[k][i + j] as f32;
+        let encoded = [encode(lin.x), encode(lin.y), encode(lin.z)];
+        // Channels: red, green, blue on either checker colour, then the
+        // texture coordinates over depth and 1 / depth.
+        let corners: [[f32; 10]; 4] = core::array::from_fn(|i| {
+            let e = |k: usize, j: usize| encoded[k][i + j] as f32;
+            let (q, w) = (c[i].texture_q, c[i].texture_w);
             [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
-        };
-        let (c00, c10, c01, c11) = (channels(0), channels(1), channels(2), channels(3));
+        });
         let inv_scale = Baseline::splat(tex.inv_scale);
+        self.fill_with(r, corners, |ch| {
+            let inv_depth = ch[9].recip();
+            let (parity, _) = checker(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), inv_scale);
+            let odd = parity.gt(Baseline::splat(0.5));
+            let pick = |k: usize| Baseline::select(odd, ch[k + 3], ch[k]);
+            round_and_pack(pick(0), pick(1), pick(2))
+        });
+    }
+
+    /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
+    /// of `r` bilinearly over the pixels its fill writes, eight at a time,
+    /// and stores the colours `shade` makes of them.
+    #[inline(always)]
+    fn fill_with<const N: usize>(&mut self, r: Rect, c: [[f32; N]; 4], shade: impl Fn(&[Baseline; N]) -> [u32; LANES]) {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.last_column(r);
-        let half = Baseline::splat(0.5);
         for gy in self.rows(r) {
             let fy = (gy - r.y0 as usize) as f32 * inv_h;
-            let left: [f32; 10] = core::array::from_fn(|k| c00[k] + (c01[k] - c00[k]) * fy);
-            let right: [f32; 10] = core::array::from_fn(|k| c10[k] + (c11[k] - c10[k]) * fy);
+            let left: [f32; N] = core::array::from_fn(|k| c[0][k] + (c[2][k] - c[0][k]) * fy);
+            let right: [f32; N] = core::array::from_fn(|k| c[1][k] + (c[3][k] - c[1][k]) * fy);
             let row = gy * self.width + self.x as usize;
             let mut x0 = r.x0 as usize;
             while x0 <= x_end {
                 let fx = (Baseline::gather(|i| i as f32) + Baseline::splat((x0 - r.x0 as usize) as f32)) * Baseline::splat(inv_w);
-                let at = |k: usize| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx;
-                let inv_depth = at(9).recip();
-                let (parity, _) = checker(V3::new(at(6) * inv_depth, at(7) * inv_depth, at(8) * inv_depth), inv_scale);
-                let odd = parity.gt(half);
-                // The pixel's encoded channels, rounded, packed as 0x00RRGGBB
-                // (exact in f32: below 2^24).
-                let channel = |k: usize| (Baseline::select(odd, at(k + 3), at(k)) + half).floor();
-                let rgb = (channel(0) * Baseline::splat(65536.0) + channel(1) * Baseline::splat(256.0) + channel(2)).value_as_bits().to_array();
+                let channels = core::array::from_fn(|k| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx);
+                let rgb = shade(&channels);
                 let n = (x_end + 1 - x0).min(LANES);
-                for (p, v) in self.out[row + x0..row + x0 + n].iter_mut().zip(rgb) {
-                    *p = v.to_bits();
-                }
+                self.out[row + x0..row + x0 + n].copy_from_slice(&rgb[..n]);
                 x0 += LANES;
             }
         }
     }
 }
 
-/// `65536 / n` for the side lengths of rects (`RECIP[0]` is unused: a rect
-/// of width 0 has one column and no step).
-const RECIP: [u32; GRID] = {
-    let mut t = [0; GRID];
-    let mut n = 1;
-    while n < GRID {
-        t[n] = (65536 + n as u32 / 2) / n as u32;
-        n += 1;
-    }
-    t
-};
+/// Encoded channel values rounded and packed as `0x00RRGGBB`, lane by lane
+/// (the sum is exact in `f32`: it is below 2^24).
+#[inline(always)]
+fn round_and_pack(r: Baseline, g: Baseline, b: Baseline) -> [u32; LANES] {
+    let round = |v: Baseline| (v + Baseline::splat(0.5)).floor();
+    let packed = round(r) * Baseline::splat(65536.0) + round(g) * Baseline::splat(256.0) + round(b);
+    packed.value_as_bits().to_array().map(f32::to_bits)
+}
 
 impl Scratch {
     /// Queues grid point `(gx, gy)` for tracing unless it is traced already.
