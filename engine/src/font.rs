@@ -145,10 +145,10 @@ impl<'a> Layout<'a> {
         let (fx1, fy1) = (fx0 + inv, fy0 + inv);
         let bytes = self.text.as_bytes();
         let mut area = 0.0;
-        let mut cy = libm::floorf(fy0.max(0.0)) as i32;
+        let mut cy = fy0.max(0.0) as i32;
         while (cy as f32) < fy1 && cy < GLYPH_H as i32 {
             let oy = fy1.min(cy as f32 + 1.0) - fy0.max(cy as f32);
-            let mut cx = libm::floorf(fx0.max(0.0)) as i32;
+            let mut cx = fx0.max(0.0) as i32;
             while (cx as f32) < fx1 {
                 let (ch, col) = ((cx as u32 / ADVANCE) as usize, cx as u32 % ADVANCE);
                 if ch >= bytes.len() {
