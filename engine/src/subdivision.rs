@@ -419,8 +419,15 @@ impl Block<'_> {
                 let fx = (Baseline::gather(|i| i as f32) + Baseline::splat((x0 - r.x0 as usize) as f32)) * Baseline::splat(inv_w);
                 let channels = core::array::from_fn(|k| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx);
                 let rgb = shade(&channels);
+                // A full group is one fixed-size store, not a call to memmove.
                 let n = (x_end + 1 - x0).min(LANES);
-                self.out[row + x0..row + x0 + n].copy_from_slice(&rgb[..n]);
+                if n == LANES {
+                    self.out[row + x0..row + x0 + LANES].copy_from_slice(&rgb);
+                } else {
+                    for (p, v) in self.out[row + x0..row + x0 + n].iter_mut().zip(rgb) {
+                        *p = v;
+                    }
+                }
                 x0 += LANES;
             }
         }
