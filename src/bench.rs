@@ -187,7 +187,7 @@ pub fn run(options: &Options) -> Result<(), String> {
             let variants: Vec<Option<Settings>> = if square == 1 {
                 vec![None]
             } else {
-                RULES.iter().map(|&rule| Some(Settings { square, rule, isa: Isa::detect() })).collect()
+                RULES.iter().map(|&rule| Some(Settings { square, rule, isa: Isa::detect(), show_points: false })).collect()
             };
             for settings in variants {
                 let row = measure(&timeline, config, settings, &references, repeats, with_flip);

@@ -42,6 +42,7 @@ RENDER OPTIONS:
     --square N          adaptive square size [default: 8]
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
+    --points            paint the points the subdivision traced magenta
     --timeline FILE, --threads N   as for the player
 
 SCENE OPTIONS:
@@ -95,6 +96,8 @@ pub struct Render {
     pub square: u32,
     pub rule: Rule,
     pub reference: bool,
+    /// Paint the traced points instead of their colour.
+    pub points: bool,
     pub timeline: Option<PathBuf>,
     pub threads: Option<usize>,
 }
@@ -202,6 +205,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
         square: DEFAULT_SQUARE,
         rule: Rule::Improved,
         reference: false,
+        points: false,
         timeline: None,
         threads: None,
     };
@@ -221,10 +225,14 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--square" => r.square = count(p, "--square", 1, MAX_SQUARE)?,
             "--rule" => r.rule = rule(p)?,
             "--reference" => r.reference = true,
+            "--points" => r.points = true,
             other => return Err(unexpected(other)),
         }
     }
     r.out = out.ok_or("render needs --out PATH (a PNG file, or a directory with --from/--to)")?;
+    if r.points && r.reference {
+        return Err("--points shows the subdivision's traced points; --reference traces every pixel".into());
+    }
     r.times = match (time_at, from, to) {
         (Some(_), Some(_), _) | (Some(_), _, Some(_)) => return Err("give either --time or --from/--to, not both".into()),
         (_, Some(a), Some(b)) if b < a => return Err(format!("--to {b} is before --from {a}")),
@@ -394,6 +402,7 @@ mod tests {
             (&["render"], "needs --out"),
             (&["render", "--out", "x.png", "--time", "1", "--from", "0", "--to", "2"], "not both"),
             (&["render", "--out", "d", "--from", "3", "--to", "2"], "before"),
+            (&["render", "--out", "x.png", "--points", "--reference"], "--reference traces every pixel"),
             (&["frobnicate"], "unknown command"),
             (&["--size"], "needs a value"),
         ] {

@@ -101,7 +101,7 @@ fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
 
 fn render_command(r: &cli::Render) -> Result<(), Failure> {
     let timeline = intro::Source::new(r.timeline.clone()).load().map_err(Failure::Input)?;
-    let settings = Settings { square: r.square, rule: r.rule, isa: Isa::detect() };
+    let settings = Settings { square: r.square, rule: r.rule, isa: Isa::detect(), show_points: r.points };
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
         let moment = timeline.eval(t);

@@ -165,7 +165,7 @@ impl<'a> Player<'a> {
         let scale = if args.hold.is_some() { Scale::Fixed(1.0) } else { args.scale };
         Player {
             args,
-            settings: Settings { square: args.square, rule: Rule::Improved, isa: Isa::detect() },
+            settings: Settings { square: args.square, rule: Rule::Improved, isa: Isa::detect(), show_points: false },
             timelines,
             generation: 0,
             context,

@@ -96,11 +96,17 @@ pub struct Settings {
     pub square: u32,
     pub rule: Rule,
     pub isa: Isa,
+    /// Paint the points the subdivision traced in [`POINT_MARK`] instead of
+    /// their colour: a picture of where the rule spends its rays.
+    pub show_points: bool,
 }
+
+/// The colour of traced points when [`Settings::show_points`] is set.
+pub const POINT_MARK: u32 = 0xff00ff;
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect() }
+        Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect(), show_points: false }
     }
 }
 
@@ -316,7 +322,8 @@ impl Block<'_> {
         for &i in &s.done[..s.n_done] {
             let (gx, gy) = (i as usize % GRID, i as usize / GRID);
             if gy < self.rows {
-                self.out[gy * self.width + self.x as usize + gx] = s.samples[i as usize].rgb;
+                let rgb = if self.settings.show_points { POINT_MARK } else { s.samples[i as usize].rgb };
+                self.out[gy * self.width + self.x as usize + gx] = rgb;
             }
         }
     }
@@ -517,7 +524,7 @@ mod tests {
     }
 
     fn render(frame: &Frame, square: u32, rule: Rule) -> (std::vec::Vec<u32>, Stats) {
-        let settings = Settings { square, rule, isa: Isa::detect() };
+        let settings = Settings { square, rule, ..Settings::default() };
         let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
         let stats = frame.render(&settings, &mut out, &mut Scratch::new());
         (out, stats)
@@ -540,6 +547,27 @@ mod tests {
             let (image, stats) = render(&frame, 1, Rule::Improved);
             assert!(image == reference(&frame), "{w}x{h}: square 1 differs from the reference");
             assert_eq!(stats.points, (w * h) as u64, "{w}x{h}: every pixel traced once");
+        }
+    }
+
+    #[test]
+    fn shown_points_are_the_traced_corners_over_the_same_fills() {
+        let frame = thesis_frame(130, 70);
+        let (image, stats) = render(&frame, 8, Rule::Improved);
+        let settings = Settings { square: 8, show_points: true, ..Settings::default() };
+        let mut marked = std::vec![0; image.len()];
+        let marked_stats = frame.render(&settings, &mut marked, &mut Scratch::new());
+        assert_eq!(marked_stats, stats, "the same points are traced");
+        let n = marked.iter().filter(|&&p| p == POINT_MARK).count();
+        assert!(n > 0 && n as u64 <= stats.points, "{n} marked pixels for {} traced points", stats.points);
+        for (i, (&a, &b)) in marked.iter().zip(&image).enumerate() {
+            assert!(a == b || a == POINT_MARK, "pixel {i}: {a:06x}, neither the image's {b:06x} nor the mark");
+        }
+        // Every square corner is traced.
+        for y in (0..70).step_by(8) {
+            for x in (0..130).step_by(8) {
+                assert_eq!(marked[y * 130 + x], POINT_MARK, "corner ({x}, {y}) not marked");
+            }
         }
     }
 
