@@ -70,6 +70,7 @@ pub const SOFT_SPAN: u32 = 2;
 
 /// The refinement rule: how a square with corners `c` and longer side `span`
 /// pixels is completed.
+#[inline(always)]
 pub fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
     let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(c[0]));
     match rule {
@@ -198,6 +199,26 @@ struct Block<'a> {
 /// Renders band `band` (rows `band * band_height ..`) of the frame into `out`,
 /// which holds exactly that band's rows, `tracer.width` pixels each.
 pub fn render_band(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u32], scratch: &mut Scratch) -> Stats {
+    // The fills run in the lanes of the tracer's instruction set (each arm
+    // instantiates the subdivision, as in `Tracer::trace`).
+    match settings.isa {
+        #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
+        Isa::Avx2 if Isa::detect() == Isa::Avx2 => {
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u32], scratch: &mut Scratch) -> Stats {
+                render_band_in::<crate::simd::Avx>(tracer, settings, band, out, scratch)
+            }
+            // SAFETY: the CPU was just checked for AVX2.
+            unsafe { avx2(tracer, settings, band, out, scratch) }
+        }
+        #[cfg(all(target_arch = "x86_64", feature = "portable"))]
+        Isa::Portable => render_band_in::<crate::simd::Portable>(tracer, settings, band, out, scratch),
+        _ => render_band_in::<Baseline>(tracer, settings, band, out, scratch),
+    }
+}
+
+#[inline(always)]
+fn render_band_in<R: Real>(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u32], scratch: &mut Scratch) -> Stats {
     let (w, h) = (tracer.width, tracer.height);
     let bh = settings.band_height();
     let y = band * bh;
@@ -218,7 +239,7 @@ pub fn render_band(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u
         block.x = b * bw;
         let grid_w = bw.min(w - 1 - block.x);
         let carried = b > 0;
-        block.render(grid_w as usize, grid_h as usize, carried, scratch, &mut stats);
+        block.render::<R>(grid_w as usize, grid_h as usize, carried, scratch, &mut stats);
         if b + 1 < blocks {
             scratch.carry(bw as usize, grid_h as usize);
         }
@@ -258,7 +279,8 @@ fn spans(extent: usize, square: usize) -> impl Iterator<Item = (usize, usize)> {
 }
 
 impl Block<'_> {
-    fn render(&mut self, grid_w: usize, grid_h: usize, carried: bool, s: &mut Scratch, stats: &mut Stats) {
+    #[inline(always)]
+    fn render<R: Real>(&mut self, grid_w: usize, grid_h: usize, carried: bool, s: &mut Scratch, stats: &mut Stats) {
         s.generation += 1;
         debug_assert!(!carried || s.stamp[0] == s.generation, "carried column is stamped");
         if !carried {
@@ -294,8 +316,8 @@ impl Block<'_> {
                 let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
                 match classify(self.settings.rule, c, w.max(h) as u32) {
                     Fill::Flat => self.fill_flat(r, c[0].rgb),
-                    Fill::Bilinear => self.fill_bilinear(r, c),
-                    Fill::Textured => self.fill_textured(r, c),
+                    Fill::Bilinear => self.fill_bilinear::<R>(r, c),
+                    Fill::Textured => self.fill_textured::<R>(r, c),
                     Fill::Split => {
                         let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
                         let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
@@ -369,27 +391,27 @@ impl Block<'_> {
     }
 
     /// Bilinear interpolation of the corners' encoded colours.
-    fn fill_bilinear(&mut self, r: Rect, c: [&Sample; 4]) {
+    #[inline(always)]
+    fn fill_bilinear<R: Real>(&mut self, r: Rect, c: [&Sample; 4]) {
         let corners = c.map(|s| crate::color::unpack(s.rgb).map(|v| v as f32));
-        self.fill_with(r, corners, |ch| round_and_pack(ch[0], ch[1], ch[2]));
+        self.fill_with::<R, 3, Plain>(r, corners, Plain);
     }
 
     /// The checker re-evaluated per pixel from perspective-correct texture
     /// coordinates over bilinear light: each corner is shaded and encoded on
     /// both colours of the checker (`base ∘ factor + rest`), and the pixel's
     /// cell picks which of the two interpolated colours it shows.
-    fn fill_textured(&mut self, r: Rect, c: [&Sample; 4]) {
+    #[inline(always)]
+    fn fill_textured<R: Real>(&mut self, r: Rect, c: [&Sample; 4]) {
         let Some(tex) = self.tracer.checker(c[0].object) else {
-            return self.fill_bilinear(r, c);
+            return self.fill_bilinear::<R>(r, c);
         };
         // Lane k: corner k % 4 on checker colour k / 4.
-        let base = V3::<Baseline>::select(Baseline::gather(|k| (k / 4) as f32).gt(Baseline::splat(0.5)), V3::splat(tex.color2), V3::splat(tex.color));
-        let lane = |f: fn(&Sample) -> [f32; 3]| V3::<Baseline>::new(
-            Baseline::gather(|k| f(c[k % 4])[0]),
-            Baseline::gather(|k| f(c[k % 4])[1]),
-            Baseline::gather(|k| f(c[k % 4])[2]),
-        );
-        let lin = (base.mul_v(lane(|s| s.base_factor)) + lane(|s| s.rest)) * Baseline::splat(self.tracer.fade());
+        let second = R::gather(|k| (k / 4) as f32).gt(R::splat(0.5));
+        let base = V3::<R>::select(second, V3::splat(tex.color2), V3::splat(tex.color));
+        let factor = V3::<R>::new(R::gather(|k| c[k % 4].base_factor[0]), R::gather(|k| c[k % 4].base_factor[1]), R::gather(|k| c[k % 4].base_factor[2]));
+        let rest = V3::<R>::new(R::gather(|k| c[k % 4].rest[0]), R::gather(|k| c[k % 4].rest[1]), R::gather(|k| c[k % 4].rest[2]));
+        let lin = (base.mul_v(factor) + rest) * R::splat(self.tracer.fade());
         let encoded = [encode(lin.x), encode(lin.y), encode(lin.z)];
         // Channels: red, green, blue on either checker colour, then the
         // texture coordinates over depth and 1 / depth.
@@ -398,24 +420,19 @@ impl Block<'_> {
             let (q, w) = (c[i].texture_q, c[i].texture_w);
             [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
         });
-        let inv_scale = Baseline::splat(tex.inv_scale);
-        self.fill_with(r, corners, |ch| {
-            let inv_depth = ch[9].recip();
-            let (parity, _) = checker(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), inv_scale);
-            let odd = parity.gt(Baseline::splat(0.5));
-            let pick = |k: usize| Baseline::select(odd, ch[k + 3], ch[k]);
-            round_and_pack(pick(0), pick(1), pick(2))
-        });
+        self.fill_with::<R, 10, Checkered>(r, corners, Checkered { inv_scale: tex.inv_scale });
     }
 
     /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
     /// of `r` bilinearly over the pixels its fill writes, eight at a time,
-    /// and stores the colours `shade` makes of them.
+    /// and stores the colours `shade` makes of them. (No vector code in
+    /// closures here: a closure does not get the caller's instruction set.)
     #[inline(always)]
-    fn fill_with<const N: usize>(&mut self, r: Rect, c: [[f32; N]; 4], shade: impl Fn(&[Baseline; N]) -> [u32; LANES]) {
+    fn fill_with<R: Real, const N: usize, S: Shade<N>>(&mut self, r: Rect, c: [[f32; N]; 4], shade: S) {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.last_column(r);
+        let lanes = R::gather(|i| i as f32);
         for gy in self.rows(r) {
             let fy = (gy - r.y0 as usize) as f32 * inv_h;
             let left: [f32; N] = core::array::from_fn(|k| c[0][k] + (c[2][k] - c[0][k]) * fy);
@@ -423,9 +440,12 @@ impl Block<'_> {
             let row = gy * self.width + self.x as usize;
             let mut x0 = r.x0 as usize;
             while x0 <= x_end {
-                let fx = (Baseline::gather(|i| i as f32) + Baseline::splat((x0 - r.x0 as usize) as f32)) * Baseline::splat(inv_w);
-                let channels = core::array::from_fn(|k| Baseline::splat(left[k]) + Baseline::splat(right[k] - left[k]) * fx);
-                let rgb = shade(&channels);
+                let fx = (lanes + R::splat((x0 - r.x0 as usize) as f32)) * R::splat(inv_w);
+                let mut channels = [fx; N];
+                for k in 0..N {
+                    channels[k] = R::splat(left[k]) + R::splat(right[k] - left[k]) * fx;
+                }
+                let rgb = shade.shade(&channels);
                 // A full group is one fixed-size store, not a call to memmove.
                 let n = (x_end + 1 - x0).min(LANES);
                 if n == LANES {
@@ -441,12 +461,43 @@ impl Block<'_> {
     }
 }
 
+/// What a fill makes of its interpolated channels: eight packed colours.
+trait Shade<const N: usize> {
+    fn shade<R: Real>(&self, channels: &[R; N]) -> [u32; LANES];
+}
+
+/// Encoded red, green and blue, as they are.
+struct Plain;
+
+impl Shade<3> for Plain {
+    #[inline(always)]
+    fn shade<R: Real>(&self, ch: &[R; 3]) -> [u32; LANES] {
+        round_and_pack(ch[0], ch[1], ch[2])
+    }
+}
+
+/// Red, green and blue on either checker colour, chosen by the cell of the
+/// texture coordinates (over depth) and 1 / depth that follow.
+struct Checkered {
+    inv_scale: f32,
+}
+
+impl Shade<10> for Checkered {
+    #[inline(always)]
+    fn shade<R: Real>(&self, ch: &[R; 10]) -> [u32; LANES] {
+        let inv_depth = ch[9].recip();
+        let (parity, _) = checker(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), R::splat(self.inv_scale));
+        let odd = parity.gt(R::splat(0.5));
+        round_and_pack(R::select(odd, ch[3], ch[0]), R::select(odd, ch[4], ch[1]), R::select(odd, ch[5], ch[2]))
+    }
+}
+
 /// Encoded channel values rounded and packed as `0x00RRGGBB`, lane by lane
 /// (the sum is exact in `f32`: it is below 2^24).
 #[inline(always)]
-fn round_and_pack(r: Baseline, g: Baseline, b: Baseline) -> [u32; LANES] {
-    let round = |v: Baseline| (v + Baseline::splat(0.5)).floor();
-    let packed = round(r) * Baseline::splat(65536.0) + round(g) * Baseline::splat(256.0) + round(b);
+fn round_and_pack<R: Real>(r: R, g: R, b: R) -> [u32; LANES] {
+    let half = R::splat(0.5);
+    let packed = (r + half).floor() * R::splat(65536.0) + (g + half).floor() * R::splat(256.0) + (b + half).floor();
     packed.value_as_bits().to_array().map(f32::to_bits)
 }
 
