@@ -10,7 +10,7 @@ use raytro::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use support::frames::{absent_display, assert_close_quits, assert_fullscreen_and_back, assert_shows, display, headless, photo, psnr_shown, PATIENCE, PSNR_FLOOR, SCREEN};
+use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, headless, photo, psnr_shown, PATIENCE, PSNR_FLOOR, SCREEN};
 use support::x11;
 
 const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
@@ -44,9 +44,7 @@ fn held_frame_matches_the_headless_render_and_keys_switch_fullscreen() {
     let psnr = psnr_shown(&display, window, (500, 280), &reference, &dir.join("window-500x280.png"));
     assert!(psnr >= PSNR_FLOOR, "after a resize to 500x280: PSNR {psnr:.1} dB");
 
-    display.key(window, "Escape").unwrap();
-    let status = app.wait_exit(Duration::from_secs(2)).expect("Esc did not quit within 2 s");
-    assert!(status.success(), "Esc: {status}; stderr: {}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
     assert_eq!(app.stderr(), "", "a clean run prints nothing");
 }
 
@@ -62,8 +60,7 @@ fn starts_fullscreen_and_w_returns_to_the_requested_size() {
     let windowed = |g: &x11::Geometry| (g.width, g.height) == (480, 270);
     display.wait_geometry(window, Duration::from_secs(5), windowed).unwrap_or_else(|g| panic!("W after --fullscreen: {g:?}"));
     assert_shows(&display, window, &dir, HOLD, (480, 270), "after W, the held frame");
-    display.key(window, "Escape").unwrap();
-    assert!(app.wait_exit(Duration::from_secs(2)).is_some_and(|s| s.success()), "{}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
 }
 
 #[test]
@@ -87,8 +84,7 @@ fn hidpi_window_keeps_physical_pixels() {
     let sized = |g: &x11::Geometry| (g.width, g.height) == (400, 240);
     display.wait_geometry(window, Duration::from_secs(10), sized).unwrap_or_else(|g| panic!("--size is physical pixels: {g:?}"));
     assert_shows(&display, window, &dir, HOLD, (400, 240), "the held frame at scale factor 2");
-    display.key(window, "Escape").unwrap();
-    assert!(app.wait_exit(Duration::from_secs(2)).is_some_and(|s| s.success()), "{}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
 }
 
 #[test]
@@ -139,9 +135,7 @@ fn looped_intro_starts_over_and_survives_minimising() {
         (bluish * 2 > shot.len()).then_some(())
     });
     assert!(blue.is_some(), "after restoring, the window does not show the blue scene (see {})", dir.display());
-    display.key(window, "Escape").unwrap();
-    let status = app.wait_exit(Duration::from_secs(2)).expect("Esc did not quit within 2 s");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
 }
 
 #[test]
@@ -180,9 +174,7 @@ fn timeline_file_reloads_and_a_broken_edit_keeps_the_last_good_one() {
     assert_eq!(error_lines.len(), 1, "the error is one line, once: {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
 
-    display.key(window, "Escape").unwrap();
-    let status = app.wait_exit(Duration::from_secs(2)).expect("Esc did not quit within 2 s");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
 }
 
 #[test]

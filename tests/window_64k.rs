@@ -10,8 +10,7 @@ mod support;
 use raytro::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Duration;
-use support::frames::{absent_display, assert_close_quits, assert_fullscreen_and_back, assert_shows, display, headless, scratch, PATIENCE};
+use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, headless, scratch, PATIENCE};
 use support::x11;
 
 /// The presenter's window at start.
@@ -41,9 +40,7 @@ fn packed_intro_window_matches_the_player_and_keys_work() {
     assert_shows(&display, window, &dir, HOLD, WINDOW, "raytro-64k --hold");
     assert_fullscreen_and_back(&display, window, &dir, HOLD, WINDOW, "raytro-64k --hold");
 
-    display.key(window, "Escape").unwrap();
-    let status = app.wait_exit(Duration::from_secs(2)).expect("Esc did not quit within 2 s");
-    assert!(status.success(), "Esc: {status}; stderr: {}", app.stderr());
+    assert_escape_quits(&display, window, &mut app);
 }
 
 #[test]

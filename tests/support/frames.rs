@@ -100,6 +100,13 @@ pub fn assert_fullscreen_and_back(display: &Display, window: Window, dir: &Path,
     display.wait_geometry(window, Duration::from_secs(5), windowed).unwrap_or_else(|g| panic!("{what}: W did not restore {size:?}: {g:?}"));
 }
 
+/// Presses Esc in `window`: the program must exit 0 within 2 s.
+pub fn assert_escape_quits(display: &Display, window: Window, app: &mut x11::App) {
+    display.key(window, "Escape").unwrap();
+    let status = app.wait_exit(Duration::from_secs(2)).expect("Esc did not quit within 2 s");
+    assert!(status.success(), "Esc: {status}; stderr: {}", app.stderr());
+}
+
 /// Closes `window` through the window manager (what the close button does):
 /// the program must exit 0 within 2 s.
 pub fn assert_close_quits(display: &Display, window: Window, app: &mut x11::App) {
