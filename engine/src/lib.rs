@@ -28,6 +28,14 @@ pub(crate) mod test_support;
 
 pub use glam;
 
+/// Work written once over the lane type, for [`Isa::run`]. Its `run` is
+/// `#[inline(always)]`, and it keeps vector code out of closures, so that it
+/// compiles with the instruction set of the arm it runs in.
+pub trait InLanes {
+    type Output;
+    fn run<R: simd::Real>(self) -> Self::Output;
+}
+
 /// Instruction set the tracer runs on. Every choice gives the same pixels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Isa {
@@ -72,6 +80,27 @@ impl Isa {
         }
         #[cfg(not(target_arch = "x86_64"))]
         Isa::Portable
+    }
+
+    /// Runs `job` in the lanes of this instruction set (AVX2 only where the
+    /// CPU has it). Each arm instantiates the job; the features keep the
+    /// 64 KiB build to one (SSE2, which gives the same pixels as the others).
+    #[inline(always)]
+    pub fn run<J: InLanes>(self, job: J) -> J::Output {
+        match self {
+            #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
+            Isa::Avx2 if Isa::detect() == Isa::Avx2 => {
+                #[target_feature(enable = "avx2")]
+                unsafe fn avx2<J: InLanes>(job: J) -> J::Output {
+                    job.run::<simd::Avx>()
+                }
+                // SAFETY: the CPU was just checked for AVX2.
+                unsafe { avx2(job) }
+            }
+            #[cfg(all(target_arch = "x86_64", feature = "portable"))]
+            Isa::Portable => job.run::<simd::Portable>(),
+            _ => job.run::<simd::Baseline>(),
+        }
     }
 
     /// Lower-case name, for reports.

@@ -18,10 +18,10 @@
 //! of eight rays stay full.
 
 use crate::color::encode;
-use crate::simd::{Baseline, Real, LANES};
+use crate::simd::{Real, LANES};
 use crate::tracer::{checker, Sample, Stats, Tracer};
 use crate::vec::V3;
-use crate::Isa;
+use crate::{InLanes, Isa};
 
 /// The thesis square size: its measured best balance of speed and detail.
 pub const DEFAULT_SQUARE: u32 = 8;
@@ -199,22 +199,16 @@ struct Block<'a> {
 /// Renders band `band` (rows `band * band_height ..`) of the frame into `out`,
 /// which holds exactly that band's rows, `tracer.width` pixels each.
 pub fn render_band(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u32], scratch: &mut Scratch) -> Stats {
-    // The fills run in the lanes of the tracer's instruction set (each arm
-    // instantiates the subdivision, as in `Tracer::trace`).
-    match settings.isa {
-        #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
-        Isa::Avx2 if Isa::detect() == Isa::Avx2 => {
-            #[target_feature(enable = "avx2")]
-            unsafe fn avx2(tracer: &Tracer, settings: &Settings, band: u32, out: &mut [u32], scratch: &mut Scratch) -> Stats {
-                render_band_in::<crate::simd::Avx>(tracer, settings, band, out, scratch)
-            }
-            // SAFETY: the CPU was just checked for AVX2.
-            unsafe { avx2(tracer, settings, band, out, scratch) }
+    /// One band, its fills in the lanes of the tracer's instruction set.
+    struct Job<'a>(&'a Tracer, &'a Settings, u32, &'a mut [u32], &'a mut Scratch);
+    impl InLanes for Job<'_> {
+        type Output = Stats;
+        #[inline(always)]
+        fn run<R: Real>(self) -> Stats {
+            render_band_in::<R>(self.0, self.1, self.2, self.3, self.4)
         }
-        #[cfg(all(target_arch = "x86_64", feature = "portable"))]
-        Isa::Portable => render_band_in::<crate::simd::Portable>(tracer, settings, band, out, scratch),
-        _ => render_band_in::<Baseline>(tracer, settings, band, out, scratch),
     }
+    settings.isa.run(Job(tracer, settings, band, out, scratch))
 }
 
 #[inline(always)]

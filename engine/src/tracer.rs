@@ -15,7 +15,7 @@ use crate::scene::{plane_axes, Scene, Shape, Texture, MAX_LIGHTS, MAX_OBJECTS};
 use crate::shapes::{crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, offset_origin, onto_plane, onto_sphere, Rect, WIDE_RADIUS};
 use crate::simd::{pow01, powf, Mask, Portable, Real, LANES};
 use crate::vec::{Ray, V3};
-use crate::Isa;
+use crate::{InLanes, Isa};
 use glam::{DVec3, Vec3};
 
 /// Deepest ray-tree level traced (the primary ray is level 0).
@@ -691,9 +691,9 @@ impl Tracer {
             trail.object = id_lanes;
         }
 
-        // Thesis: light states of the primary hit. Improved rule also: the
-        // texture cell of every hit, the light states of secondary hits, and
-        // nearness to highlights.
+        // Thesis: light states of the primary hit. Improved rule: the texture
+        // cell of every hit and cast shadows (hard), terminators, highlights
+        // and nearness to them (soft).
         if SIG {
             let surface_bits = surface.bits();
             // The hash of each lane's texture cell; 0 on plain surfaces.
@@ -701,7 +701,8 @@ impl Tracer {
             let cell_hashes: [u32; LANES] = match cells {
                 Some(cells) => {
                     // Cells are integral floats (clamped to ±1e6): converted in the vector.
-                    let cells = cells.map(|c| c.value_as_bits().to_array().map(f32::to_bits));
+                    let [x, y, z] = [cells[0].value_as_bits(), cells[1].value_as_bits(), cells[2].value_as_bits()];
+                    let cells = [x.to_array(), y.to_array(), z.to_array()].map(|c| c.map(f32::to_bits));
                     core::array::from_fn(|i| {
                         let hash = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i]));
                         if textured_bits >> i & 1 != 0 { hash } else { 0 }
@@ -825,25 +826,16 @@ impl Tracer {
 
     fn trace_isa<const SIG: bool>(&self, isa: Isa, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
         debug_assert_eq!(points.len(), out.len());
-        // Each arm instantiates the whole tracer: the features keep the 64 KiB
-        // build to one (SSE2, which gives the same pixels as the others).
-        match isa {
-            #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
-            Isa::Avx2 if Isa::detect() == Isa::Avx2 => {
-                #[target_feature(enable = "avx2")]
-                unsafe fn avx2<const SIG: bool>(t: &Tracer, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
-                    t.trace_all::<crate::simd::Avx, SIG>(points, out, stats)
-                }
-                // SAFETY: the CPU was just checked for AVX2.
-                unsafe { avx2::<SIG>(self, points, out, stats) }
+        /// A list of points to trace, in whichever lanes [`Isa::run`] picks.
+        struct Job<'a, const SIG: bool>(&'a Tracer, &'a [(u16, u16)], &'a mut [Sample], &'a mut Stats);
+        impl<const SIG: bool> InLanes for Job<'_, SIG> {
+            type Output = ();
+            #[inline(always)]
+            fn run<R: Real>(self) {
+                self.0.trace_all::<R, SIG>(self.1, self.2, self.3)
             }
-            #[cfg(all(target_arch = "x86_64", feature = "portable"))]
-            Isa::Portable => self.trace_all::<Portable, SIG>(points, out, stats),
-            #[cfg(target_arch = "x86_64")]
-            _ => self.trace_all::<crate::simd::Sse, SIG>(points, out, stats),
-            #[cfg(not(target_arch = "x86_64"))]
-            _ => self.trace_all::<Portable, SIG>(points, out, stats),
         }
+        isa.run(Job::<SIG>(self, points, out, stats))
     }
 
     #[inline(always)]
