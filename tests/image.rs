@@ -61,11 +61,10 @@ fn one_and_many_threads_give_identical_frames() {
 #[test]
 fn every_instruction_set_gives_identical_frames() {
     let t = intro::builtin();
-    let mut isas = vec![Isa::Portable, Isa::Sse2];
-    if Isa::detect() == Isa::Avx2 {
-        isas.push(Isa::Avx2);
-    } else {
-        eprintln!("SKIPPED part: this CPU has no AVX2");
+    let all = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
+    let isas: Vec<Isa> = all.into_iter().filter(|isa| isa.supported()).collect();
+    for isa in all.iter().filter(|isa| !isa.supported()) {
+        eprintln!("SKIPPED part: this CPU has no {}", isa.name());
     }
     for time in moments(&t).into_iter().step_by(2) {
         let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &settings(8, Rule::Improved, isa)).0).collect();

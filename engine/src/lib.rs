@@ -37,7 +37,7 @@ pub trait InLanes {
 }
 
 /// Instruction set the tracer runs on. Every choice gives the same pixels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Isa {
     /// Plain arrays, any CPU.
     Portable,
@@ -45,6 +45,11 @@ pub enum Isa {
     Sse2,
     /// One 8-lane AVX register per packet.
     Avx2,
+    /// The AVX2 code compiled for AVX-512: still 8 lanes, but with 32
+    /// registers instead of 16 (the ray tree's state stops spilling to the
+    /// stack) and mask registers for compares. No fused multiply-add, so the
+    /// pixels stay those of the other choices.
+    Avx512,
 }
 
 impl Isa {
@@ -57,6 +62,7 @@ impl Isa {
             1 => Isa::Portable,
             2 => Isa::Sse2,
             3 => Isa::Avx2,
+            4 => Isa::Avx512,
             _ => Self::ask_cpu(),
         };
         DETECTED.store(isa as u8 + 1, Ordering::Relaxed);
@@ -73,29 +79,52 @@ impl Isa {
                 let leaf1 = __cpuid(1);
                 let osxsave = leaf1.ecx & (1 << 27) != 0;
                 let avx = leaf1.ecx & (1 << 28) != 0;
-                let ymm_saved = osxsave && (_xgetbv(0) & 6) == 6;
-                let avx2 = __cpuid(0).eax >= 7 && __cpuid_count(7, 0).ebx & (1 << 5) != 0;
-                if avx && avx2 && ymm_saved { Isa::Avx2 } else { Isa::Sse2 }
+                let xcr0 = if osxsave { _xgetbv(0) } else { 0 };
+                // The OS saves the YMM state; for AVX-512 also the mask and ZMM state.
+                let (ymm_saved, zmm_saved) = (xcr0 & 0x06 == 0x06, xcr0 & 0xe6 == 0xe6);
+                let leaf7 = if __cpuid(0).eax >= 7 { __cpuid_count(7, 0).ebx } else { 0 };
+                let avx2 = leaf7 & (1 << 5) != 0;
+                // F, DQ, BW and VL: the set every AVX-512 CPU has.
+                let avx512 = leaf7 & (1 << 16 | 1 << 17 | 1 << 30 | 1 << 31) == (1 << 16 | 1 << 17 | 1 << 30 | 1 << 31);
+                match (avx && avx2 && ymm_saved, avx512 && zmm_saved) {
+                    (true, true) => Isa::Avx512,
+                    (true, false) => Isa::Avx2,
+                    _ => Isa::Sse2,
+                }
             }
         }
         #[cfg(not(target_arch = "x86_64"))]
         Isa::Portable
     }
 
-    /// Runs `job` in the lanes of this instruction set (AVX2 only where the
-    /// CPU has it). Each arm instantiates the job; the features keep the
-    /// 64 KiB build to one (SSE2, which gives the same pixels as the others).
+    /// Whether this CPU can run this instruction set.
+    pub fn supported(self) -> bool {
+        self <= Isa::detect()
+    }
+
+    /// Runs `job` in the lanes of this instruction set (AVX2 and AVX-512 only
+    /// where the CPU has them). Each arm instantiates the job; the features
+    /// keep the 64 KiB build to one (SSE2, which gives the same pixels).
     #[inline(always)]
     pub fn run<J: InLanes>(self, job: J) -> J::Output {
         match self {
             #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
-            Isa::Avx2 if Isa::detect() == Isa::Avx2 => {
+            Isa::Avx2 if self.supported() => {
                 #[target_feature(enable = "avx2")]
                 unsafe fn avx2<J: InLanes>(job: J) -> J::Output {
                     job.run::<simd::Avx>()
                 }
                 // SAFETY: the CPU was just checked for AVX2.
                 unsafe { avx2(job) }
+            }
+            #[cfg(all(target_arch = "x86_64", feature = "avx2"))]
+            Isa::Avx512 if self.supported() => {
+                #[target_feature(enable = "avx2,avx512f,avx512dq,avx512bw,avx512vl")]
+                unsafe fn avx512<J: InLanes>(job: J) -> J::Output {
+                    job.run::<simd::Avx>()
+                }
+                // SAFETY: the CPU was just checked for AVX-512 (and so AVX2).
+                unsafe { avx512(job) }
             }
             #[cfg(all(target_arch = "x86_64", feature = "portable"))]
             Isa::Portable => job.run::<simd::Portable>(),
@@ -109,6 +138,7 @@ impl Isa {
             Isa::Portable => "portable",
             Isa::Sse2 => "sse2",
             Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
         }
     }
 }

@@ -468,7 +468,7 @@ mod x86 {
     }
 
     /// Eight lanes in one AVX register. Values of this type are only made
-    /// inside code that [`crate::Isa::Avx2`] dispatch reached after checking
+    /// inside code that [`crate::Isa::Avx2`] or [`crate::Isa::Avx512`] dispatch reached after checking
     /// the CPU, which is what makes the `unsafe` intrinsic calls sound.
     #[derive(Clone, Copy)]
     pub struct Avx(__m256);
@@ -697,7 +697,7 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn avx_agrees_with_portable() {
-        if crate::Isa::detect() == crate::Isa::Avx2 {
+        if crate::Isa::Avx2.supported() {
             #[target_feature(enable = "avx2")]
             unsafe fn run() {
                 agree::<Avx>();
@@ -705,6 +705,16 @@ mod tests {
             unsafe { run() }
         } else {
             eprintln!("SKIPPED: this CPU has no AVX2");
+        }
+        // The same code compiled for AVX-512 (other registers, mask compares).
+        if crate::Isa::Avx512.supported() {
+            #[target_feature(enable = "avx2,avx512f,avx512dq,avx512bw,avx512vl")]
+            unsafe fn run512() {
+                agree::<Avx>();
+            }
+            unsafe { run512() }
+        } else {
+            eprintln!("SKIPPED: this CPU has no AVX-512");
         }
     }
 }
