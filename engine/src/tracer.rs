@@ -12,7 +12,7 @@ use crate::camera::{overlap, CameraRays, EVERYWHERE};
 use crate::color::{encode, pack};
 use crate::fixed::List;
 use crate::scene::{plane_axes, Scene, Shape, Texture, MAX_LIGHTS, MAX_OBJECTS};
-use crate::shapes::{crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, offset_origin, onto_plane, onto_sphere, Rect, WIDE_RADIUS};
+use crate::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect, WIDE_RADIUS};
 use crate::simd::{pow01, powf, Mask, Portable, Real, LANES};
 use crate::vec::{Ray, V3};
 use crate::{InLanes, Isa};
@@ -277,6 +277,9 @@ pub struct Tracer {
     surfaces: [Surface; MAX_OBJECTS],
     /// Refractive spheres, for the medium a refracted ray travels in.
     glass: List<(SphereData, f32), MAX_OBJECTS>,
+    /// A ball around all of `spheres` (centre, radius²): a packet whose rays
+    /// all miss it skips every sphere test.
+    bound: (Vec3, f32),
     background: Vec3,
     zenith: Vec3,
     ambient: Vec3,
@@ -323,6 +326,7 @@ impl Tracer {
             lights: List::new(),
             surfaces: [Surface::default(); MAX_OBJECTS],
             glass: List::new(),
+            bound: (Vec3::ZERO, 0.0),
             background: scene.background,
             zenith: scene.zenith,
             ambient: scene.ambient,
@@ -380,6 +384,7 @@ impl Tracer {
             }
             t.surfaces[id as usize] = s;
         }
+        t.bound = bounding_ball(t.spheres.iter().map(|s| (s.center, libm::sqrtf(s.radius_sq))));
         for l in scene.lights.iter() {
             let r = l.radius.abs();
             let screen = t.camera.screen_bounds(cube(l.position, r));
@@ -471,9 +476,10 @@ impl Tracer {
 
     /// Closest hit among objects and visible lights: distance and id per lane.
     /// Primary packets pass the pixel rectangle they cover: objects whose
-    /// projection lies elsewhere are skipped.
+    /// projection lies elsewhere are skipped. Other packets skip the spheres
+    /// when they miss the ball around them all.
     #[inline(always)]
-    fn closest_hit<R: Real>(&self, ray: &Ray<R>, pixels: &[f32; 4]) -> (R, R) {
+    fn closest_hit<R: Real>(&self, ray: &Ray<R>, pixels: Option<&[f32; 4]>) -> (R, R) {
         let mut t = R::splat(f32::INFINITY);
         let mut id = R::splat(MISS_ID as f32);
         let mut take = |ts: R, m: R::M, object: u32, t: &mut R| {
@@ -481,19 +487,22 @@ impl Tracer {
             *t = R::select(closer, ts, *t);
             id = R::select(closer, R::splat(object as f32), id);
         };
-        for s in self.spheres.iter().filter(|s| overlap(&s.screen, pixels)) {
-            let (ts, m) = hit_sphere(ray, s.center, s.radius_sq);
-            take(ts, m, s.id, &mut t);
+        let on_screen = |screen: &[f32; 4]| pixels.is_none_or(|p| overlap(screen, p));
+        if pixels.is_some() || meets_ball(ray, self.bound.0, self.bound.1, R::splat(f32::INFINITY)).any() {
+            for s in self.spheres.iter().filter(|s| on_screen(&s.screen)) {
+                let (ts, m) = hit_sphere(ray, s.center, s.radius_sq);
+                take(ts, m, s.id, &mut t);
+            }
         }
         for s in self.wide_spheres.iter() {
             let (ts, m) = hit_sphere_wide(ray, s.center, s.radius);
             take(ts, m, s.id, &mut t);
         }
-        for r in self.rects.iter().filter(|r| overlap(&r.screen, pixels)) {
+        for r in self.rects.iter().filter(|r| on_screen(&r.screen)) {
             let (ts, m) = hit_rect(ray, &r.rect);
             take(ts, m, r.id, &mut t);
         }
-        for (i, l) in self.lights.iter().enumerate().filter(|(_, l)| overlap(&l.screen, pixels)) {
+        for (i, l) in self.lights.iter().enumerate().filter(|(_, l)| on_screen(&l.screen)) {
             let (ts, m) = hit_sphere(ray, l.position, l.radius_sq);
             take(ts, m, LIGHT_ID + i as u32, &mut t);
         }
@@ -506,10 +515,12 @@ impl Tracer {
     fn transmittance<R: Real>(&self, ray: &Ray<R>, t_max: R, active: R::M) -> R {
         let zero = R::splat(0.0);
         let mut tr = R::select(active, R::splat(1.0), zero);
-        for s in self.spheres.iter() {
-            tr = R::select(crosses_sphere(ray, s.center, s.radius_sq, t_max), tr * R::splat(s.transmit), tr);
-            if !tr.gt(zero).any() {
-                return tr;
+        if (meets_ball(ray, self.bound.0, self.bound.1, t_max) & active).any() {
+            for s in self.spheres.iter() {
+                tr = R::select(crosses_sphere(ray, s.center, s.radius_sq, t_max), tr * R::splat(s.transmit), tr);
+                if !tr.gt(zero).any() {
+                    return tr;
+                }
             }
         }
         for s in self.wide_spheres.iter() {
@@ -556,7 +567,7 @@ impl Tracer {
     ) -> [Option<Node<R>>; 2] {
         let zero = R::splat(0.0);
         let ray = &node.ray;
-        let (t, id) = self.closest_hit(ray, if node.kind == KIND_PRIMARY { pixels } else { &EVERYWHERE });
+        let (t, id) = self.closest_hit(ray, (node.kind == KIND_PRIMARY).then_some(pixels));
         // Ids are small integers held in float lanes; converted in the vector.
         let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
         if SIG {

@@ -5,7 +5,7 @@
 //! used, and failures print the numbers.
 
 use raytro_engine::glam::{DVec3, Vec3};
-use raytro_engine::shapes::{crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, offset_origin, onto_plane, onto_sphere, Rect};
+use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect};
 use raytro_engine::simd::{Bits, Mask, Portable, Real};
 use raytro_engine::vec::{Ray, V3};
 
@@ -344,4 +344,39 @@ fn property_reported_hits_lie_on_the_surface_and_misses_are_real() {
             (None, None) => {}
         }
     }
+}
+
+#[test]
+fn property_the_bounding_ball_never_culls_a_hit_or_a_shadow() {
+    // Seeded clusters of 1 to 8 spheres over scales 1e-2 to 1e4, with rays
+    // from outside and inside: whenever the f32 tests report a hit or a
+    // shadow crossing, the ball's cull must let the ray through. Exact, no
+    // tolerance: the cull may only skip work, never change a pixel.
+    let mut rng = Rng(0x5eed_0006);
+    let (mut hits, mut crossings) = (0, 0);
+    for _ in 0..5_000 {
+        let s = 10f64.powf(rng.range(-2.0, 4.0));
+        let at = DVec3::new(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), rng.range(-50.0, 50.0)) * s;
+        let spheres: Vec<(Vec3, f32)> = (0..1 + rng.next() % 8).map(|_| ((at + rng.direction() * rng.range(0.0, 5.0) * s).as_vec3(), (rng.range(0.05, 2.0) * s) as f32)).collect();
+        let (center, radius_sq) = bounding_ball(spheres.iter().copied());
+        for _ in 0..20 {
+            let o = (at + rng.direction() * rng.range(0.0, 12.0) * s).as_vec3();
+            let d = rng.direction().as_vec3().normalize();
+            let t_max = (rng.range(0.0, 15.0) * s) as f32;
+            let r = ray(o, d);
+            let meets = |t: f32| meets_ball(&r, center, radius_sq, Portable::splat(t)).bits() & 1 != 0;
+            for &(c, radius) in &spheres {
+                if first(hit_sphere(&r, c, radius * radius)).is_some() {
+                    hits += 1;
+                    assert!(meets(f32::INFINITY), "ray {o} -> {d} hits sphere {c} r {radius}, but misses the ball {center} r² {radius_sq}");
+                }
+                if crosses_sphere(&r, c, radius * radius, Portable::splat(t_max)).bits() & 1 != 0 {
+                    crossings += 1;
+                    assert!(meets(t_max), "segment {o} -> {d} to {t_max} crosses sphere {c} r {radius}, but misses the ball {center} r² {radius_sq}");
+                }
+            }
+        }
+    }
+    // Both kinds of case must occur often for the test to mean anything.
+    assert!(hits > 10_000 && crossings > 10_000, "{hits} hits, {crossings} crossings");
 }
