@@ -1,6 +1,7 @@
 //! Ray–shape intersection for packets: spheres in the numerically stable form
-//! of Ray Tracing Gems ch. 7, bounded planes, and the origin offset of ch. 6
-//! that keeps secondary rays from hitting their own surface.
+//! of Ray Tracing Gems ch. 7, bounded planes, a ball around all spheres that
+//! lets packets missing it skip them, and the origin offset of ch. 6 that
+//! keeps secondary rays from hitting their own surface.
 
 use crate::simd::{Mask, Real, LANES};
 use crate::vec::{Ray, V3};
