@@ -1,7 +1,7 @@
 //! `raytro bench`: speed beside error. Every configuration (scene, size,
 //! square size, refinement rule) is timed on all cores over fixed moments and
 //! compared, frame by frame, with the per-pixel reference of the same moment,
-//! in the same run. Writes `docs/bench/`: a Markdown table, a CSV and an SVG
+//! in the same run; the configurations take turns moment by moment. Writes `docs/bench/`: a Markdown table, a CSV and an SVG
 //! chart of time against error.
 
 use crate::engine::frame::Frame;
@@ -82,58 +82,73 @@ fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
     nv_flip::FlipPool::from_image(&error).mean() as f64
 }
 
-/// Times `repeats` renders of every moment of `config` with `settings` (or the
-/// reference when `settings` is None) and measures the error of the last.
-fn measure(timeline: &Timeline, config: &Config, settings: Option<Settings>, references: &[Vec<u32>], repeats: usize, with_flip: bool) -> Row {
-    let (w, h) = (config.width, config.height);
-    let mut buffer = vec![0u32; (w * h) as usize];
-    let mut times = Vec::new();
-    let mut stats = Stats::default();
-    let mut total_s = 0.0;
-    let (mut psnr_sum, mut psnr_worst, mut max_abs, mut off, mut flip_sum) = (0.0, f64::INFINITY, 0, 0.0, 0.0);
-    let base = Settings::default();
-    for (t, reference) in config.times.iter().zip(references) {
-        let m = moment(timeline, config, *t);
+/// The figures of one configuration (`settings`, or the per-pixel reference
+/// when None) as its moments are rendered.
+struct Meter {
+    settings: Option<Settings>,
+    times: Vec<f64>,
+    stats: Stats,
+    total_s: f64,
+    psnr_sum: f64,
+    psnr_worst: f64,
+    max_abs: u32,
+    off: f64,
+    flip_sum: f64,
+}
+
+impl Meter {
+    fn new(settings: Option<Settings>) -> Meter {
+        Meter { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
+    }
+
+    /// Times `repeats` renders of moment `m` (each from `Frame::new` on) into
+    /// `buffer` and measures the error of the last against `reference`.
+    fn render(&mut self, m: &Moment, config: &Config, buffer: &mut [u32], reference: &[u32], repeats: usize, with_flip: bool) {
+        let (w, h) = (config.width, config.height);
         for _ in 0..repeats {
             let start = Instant::now();
-            let frame = Frame::new(&m, w, h);
-            let s = match settings {
-                Some(s) => render::render(&frame, &s, &mut buffer),
-                None => render::render_reference(&frame, &base, &mut buffer),
+            let frame = Frame::new(m, w, h);
+            let s = match self.settings {
+                Some(s) => render::render(&frame, &s, buffer),
+                None => render::render_reference(&frame, &Settings::default(), buffer),
             };
             let dt = start.elapsed().as_secs_f64();
-            times.push(dt * 1e3);
-            total_s += dt;
-            stats.add(&s);
+            self.times.push(dt * 1e3);
+            self.total_s += dt;
+            self.stats.add(&s);
         }
-        let e = image::compare(&buffer, reference);
-        psnr_sum += e.psnr.min(99.0);
-        psnr_worst = psnr_worst.min(e.psnr);
-        max_abs = max_abs.max(e.max_abs);
-        off += e.off_by_more_than_2;
-        if with_flip && settings.is_some() {
-            flip_sum += flip(&buffer, reference, w, h);
+        let e = image::compare(buffer, reference);
+        self.psnr_sum += e.psnr.min(99.0);
+        self.psnr_worst = self.psnr_worst.min(e.psnr);
+        self.max_abs = self.max_abs.max(e.max_abs);
+        self.off += e.off_by_more_than_2;
+        if with_flip && self.settings.is_some() {
+            self.flip_sum += flip(buffer, reference, w, h);
         }
     }
-    times.sort_by(|a, b| a.total_cmp(b));
-    let n = config.times.len() as f64;
-    let per_s = |x: u64| x as f64 / total_s;
-    Row {
-        config: config.name,
-        width: w,
-        height: h,
-        square: settings.map_or(1, |s| s.square),
-        rule: settings.map(|s| s.rule),
-        frames: times.len(),
-        median_ms: percentile(&times, 0.5),
-        p95_ms: percentile(&times, 0.95),
-        points_per_pixel: stats.points as f64 / (times.len() as f64 * (w * h) as f64),
-        rays_per_s: [per_s(stats.points), per_s(stats.shadow), per_s(stats.reflected), per_s(stats.refracted), per_s(stats.rays())],
-        psnr_mean: psnr_sum / n,
-        psnr_worst,
-        max_abs,
-        off_by_2: off / n,
-        flip_mean: if with_flip && settings.is_some() { flip_sum / n } else { 0.0 },
+
+    fn row(mut self, config: &Config) -> Row {
+        let (w, h) = (config.width, config.height);
+        self.times.sort_by(|a, b| a.total_cmp(b));
+        let n = config.times.len() as f64;
+        let per_s = |x: u64| x as f64 / self.total_s;
+        Row {
+            config: config.name,
+            width: w,
+            height: h,
+            square: self.settings.map_or(1, |s| s.square),
+            rule: self.settings.map(|s| s.rule),
+            frames: self.times.len(),
+            median_ms: percentile(&self.times, 0.5),
+            p95_ms: percentile(&self.times, 0.95),
+            points_per_pixel: self.stats.points as f64 / (self.times.len() as f64 * (w * h) as f64),
+            rays_per_s: [per_s(self.stats.points), per_s(self.stats.shadow), per_s(self.stats.reflected), per_s(self.stats.refracted), per_s(self.stats.rays())],
+            psnr_mean: self.psnr_sum / n,
+            psnr_worst: self.psnr_worst,
+            max_abs: self.max_abs,
+            off_by_2: self.off / n,
+            flip_mean: self.flip_sum / n,
+        }
     }
 }
 
@@ -172,28 +187,30 @@ pub fn run(options: &Options) -> Result<(), String> {
             (false, true) => 1,
             (false, false) => 3,
         };
-        let references: Vec<Vec<u32>> = config
-            .times
-            .iter()
-            .map(|&t| {
-                let m = moment(&timeline, config, t);
-                let frame = Frame::new(&m, config.width, config.height);
-                let mut out = vec![0; (config.width * config.height) as usize];
-                render::render_reference(&frame, &Settings::default(), &mut out);
-                out
-            })
-            .collect();
+        let mut meters: Vec<Meter> = Vec::new();
         for &square in squares {
-            let variants: Vec<Option<Settings>> = if square == 1 {
-                vec![None]
+            if square == 1 {
+                meters.push(Meter::new(None));
             } else {
-                RULES.iter().map(|&rule| Some(Settings { square, rule, isa: Isa::detect(), show_points: false })).collect()
-            };
-            for settings in variants {
-                let row = measure(&timeline, config, settings, &references, repeats, with_flip);
-                println!("{}", row_line(&row));
-                rows.push(row);
+                meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, isa: Isa::detect(), show_points: false }))));
             }
+        }
+        // Moment by moment, every configuration in turn: the machine's speed
+        // drifts over a run, and this way each configuration sees the same
+        // drift, so their ratios hold.
+        let mut reference = vec![0; (config.width * config.height) as usize];
+        let mut buffer = reference.clone();
+        for &t in &config.times {
+            let m = moment(&timeline, config, t);
+            render::render_reference(&Frame::new(&m, config.width, config.height), &Settings::default(), &mut reference);
+            for meter in &mut meters {
+                meter.render(&m, config, &mut buffer, &reference, repeats, with_flip);
+            }
+        }
+        for meter in meters {
+            let row = meter.row(config);
+            println!("{}", row_line(&row));
+            rows.push(row);
         }
     }
     println!();
@@ -281,7 +298,9 @@ fn markdown(rows: &[Row], quick: bool) -> String {
     let _ = writeln!(s, "Command: `cargo run --release -- bench{}`. Times are whole frames on all cores", if quick { " --quick" } else { "" });
     let _ = writeln!(s, "(timeline evaluation, tracing, filling, text), median and 95th percentile over");
     let _ = writeln!(s, "every moment and repeat; errors are against the per-pixel reference of the same");
-    let _ = writeln!(s, "moment, rendered in the same run. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
+    let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");
+    let _ = writeln!(s, "turns moment by moment, so that the machine's drift over the run touches them");
+    let _ = writeln!(s, "alike. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
     let _ = writeln!(s, "| scene | size | square | rule | frames | median ms | p95 ms | points/pixel | primary Mrays/s | shadow Mrays/s | reflected Mrays/s | refracted Mrays/s | total Mrays/s | PSNR mean dB | PSNR worst dB | max abs err | pixels off > 2/255 | ꟻLIP mean |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
