@@ -1,7 +1,7 @@
 //! `raytro bench`: speed beside error. Every configuration (scene, size,
 //! square size, refinement rule) is timed on all cores over fixed moments and
 //! compared, frame by frame, with the per-pixel reference of the same moment,
-//! in the same run; the configurations take turns moment by moment. Writes `docs/bench/`: a Markdown table, a CSV and an SVG
+//! in the same run; the configurations take turns render by render. Writes `docs/bench/`: a Markdown table, a CSV and an SVG
 //! chart of time against error.
 
 use crate::engine::frame::Frame;
@@ -101,21 +101,22 @@ impl Meter {
         Meter { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
     }
 
-    /// Times `repeats` renders of moment `m` (each from `Frame::new` on) into
-    /// `buffer` and measures the error of the last against `reference`.
-    fn render(&mut self, m: &Moment, config: &Config, buffer: &mut [u32], reference: &[u32], repeats: usize, with_flip: bool) {
+    /// Times one render of moment `m` (from `Frame::new` on) into `buffer`;
+    /// with `measure`, also its error against `reference`.
+    fn render(&mut self, m: &Moment, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
         let (w, h) = (config.width, config.height);
-        for _ in 0..repeats {
-            let start = Instant::now();
-            let frame = Frame::new(m, w, h);
-            let s = match self.settings {
-                Some(s) => render::render(&frame, &s, buffer),
-                None => render::render_reference(&frame, &Settings::default(), buffer),
-            };
-            let dt = start.elapsed().as_secs_f64();
-            self.times.push(dt * 1e3);
-            self.total_s += dt;
-            self.stats.add(&s);
+        let start = Instant::now();
+        let frame = Frame::new(m, w, h);
+        let s = match self.settings {
+            Some(s) => render::render(&frame, &s, buffer),
+            None => render::render_reference(&frame, &Settings::default(), buffer),
+        };
+        let dt = start.elapsed().as_secs_f64();
+        self.times.push(dt * 1e3);
+        self.total_s += dt;
+        self.stats.add(&s);
+        if !measure {
+            return;
         }
         let e = image::compare(buffer, reference);
         self.psnr_sum += e.psnr.min(99.0);
@@ -195,7 +196,7 @@ pub fn run(options: &Options) -> Result<(), String> {
                 meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, isa: Isa::detect(), show_points: false }))));
             }
         }
-        // Moment by moment, every configuration in turn: the machine's speed
+        // Render by render, every configuration in turn: the machine's speed
         // drifts over a run, and this way each configuration sees the same
         // drift, so their ratios hold.
         let mut reference = vec![0; (config.width * config.height) as usize];
@@ -203,8 +204,10 @@ pub fn run(options: &Options) -> Result<(), String> {
         for &t in &config.times {
             let m = moment(&timeline, config, t);
             render::render_reference(&Frame::new(&m, config.width, config.height), &Settings::default(), &mut reference);
-            for meter in &mut meters {
-                meter.render(&m, config, &mut buffer, &reference, repeats, with_flip);
+            for repeat in 0..repeats {
+                for meter in &mut meters {
+                    meter.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
+                }
             }
         }
         for meter in meters {
@@ -299,7 +302,7 @@ fn markdown(rows: &[Row], quick: bool) -> String {
     let _ = writeln!(s, "(timeline evaluation, tracing, filling, text), median and 95th percentile over");
     let _ = writeln!(s, "every moment and repeat; errors are against the per-pixel reference of the same");
     let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");
-    let _ = writeln!(s, "turns moment by moment, so that the machine's drift over the run touches them");
+    let _ = writeln!(s, "turns render by render, so that the machine's drift over the run touches them");
     let _ = writeln!(s, "alike. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
     let _ = writeln!(s, "| scene | size | square | rule | frames | median ms | p95 ms | points/pixel | primary Mrays/s | shadow Mrays/s | reflected Mrays/s | refracted Mrays/s | total Mrays/s | PSNR mean dB | PSNR worst dB | max abs err | pixels off > 2/255 | ꟻLIP mean |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
