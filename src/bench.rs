@@ -1,8 +1,9 @@
 //! `raytro bench`: speed beside error. Every configuration (scene, size,
 //! square size, refinement rule) is timed on all cores over fixed moments and
 //! compared, frame by frame, with the per-pixel reference of the same moment,
-//! in the same run; the configurations take turns render by render. Writes `docs/bench/`: a Markdown table, a CSV and an SVG
-//! chart of time against error.
+//! in the same run; the configurations take turns render by render. Writes
+//! `docs/bench/`: a Markdown table, a CSV and an SVG chart of time against
+//! error.
 
 use crate::engine::frame::Frame;
 use crate::engine::fixed::List;
@@ -193,7 +194,7 @@ pub fn run(options: &Options) -> Result<(), String> {
             if square == 1 {
                 meters.push(Meter::new(None));
             } else {
-                meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, isa: Isa::detect(), show_points: false }))));
+                meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, ..Settings::default() }))));
             }
         }
         // Render by render, every configuration in turn: the machine's speed

@@ -9,9 +9,8 @@ use crate::cli::{Play, Scale};
 use crate::intro::{Source, Watched};
 use crate::render;
 use raytro_engine::frame::Frame;
-use raytro_engine::subdivision::{Rule, Settings};
+use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
-use raytro_engine::Isa;
 use softbuffer::{Context, Surface};
 use std::fmt::Display;
 use std::num::NonZeroU32;
@@ -165,7 +164,7 @@ impl<'a> Player<'a> {
         let scale = if args.hold.is_some() { Scale::Fixed(1.0) } else { args.scale };
         Player {
             args,
-            settings: Settings { square: args.square, rule: Rule::Improved, isa: Isa::detect(), show_points: false },
+            settings: Settings { square: args.square, ..Settings::default() },
             timelines,
             generation: 0,
             context,

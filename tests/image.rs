@@ -20,7 +20,7 @@ fn moments(t: &Timeline) -> Vec<f32> {
 }
 
 fn settings(square: u32, rule: Rule, isa: Isa) -> Settings {
-    Settings { square, rule, isa, show_points: false }
+    Settings { square, rule, isa, ..Settings::default() }
 }
 
 fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {

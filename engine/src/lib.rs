@@ -85,7 +85,8 @@ impl Isa {
                 let leaf7 = if __cpuid(0).eax >= 7 { __cpuid_count(7, 0).ebx } else { 0 };
                 let avx2 = leaf7 & (1 << 5) != 0;
                 // F, DQ, BW and VL: the set every AVX-512 CPU has.
-                let avx512 = leaf7 & (1 << 16 | 1 << 17 | 1 << 30 | 1 << 31) == (1 << 16 | 1 << 17 | 1 << 30 | 1 << 31);
+                const AVX512: u32 = 1 << 16 | 1 << 17 | 1 << 30 | 1 << 31;
+                let avx512 = leaf7 & AVX512 == AVX512;
                 match (avx && avx2 && ymm_saved, avx512 && zmm_saved) {
                     (true, true) => Isa::Avx512,
                     (true, false) => Isa::Avx2,

@@ -54,28 +54,35 @@ pub fn crosses_sphere<R: Real>(ray: &Ray<R>, center: Vec3, radius_sq: f32, t_max
     (outside & reaches) | (!outside & leaves)
 }
 
+/// A ball, for culling: packets that miss it skip what is inside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ball {
+    pub center: Vec3,
+    /// Negative for a ball that nothing meets.
+    pub radius_sq: f32,
+}
+
 /// A ball around spheres given as (centre, radius), grown by a thousandth so
-/// that no f32 rounding lets a ray hit a sphere but miss the ball: its
-/// centre and radius², which is negative when there are no spheres.
-pub fn bounding_ball(spheres: impl Iterator<Item = (Vec3, f32)> + Clone) -> (Vec3, f32) {
+/// that no f32 rounding lets a ray hit a sphere but miss the ball; with no
+/// spheres, one that nothing meets.
+pub fn bounding_ball(spheres: impl Iterator<Item = (Vec3, f32)> + Clone) -> Ball {
     let (lo, hi) = spheres.clone().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (c, r)| (lo.min(c - r), hi.max(c + r)));
     if lo.x > hi.x {
-        return (Vec3::ZERO, -1.0);
+        return Ball { center: Vec3::ZERO, radius_sq: -1.0 };
     }
     let center = (lo + hi) * 0.5;
     let r = spheres.map(|(c, r)| (c - center).length() + r).fold(0.0, f32::max);
     let r = r * (1.0 + 1e-3) + 1e-3 * (1.0 + center.length());
-    (center, r * r)
+    Ball { center, radius_sq: r * r }
 }
 
 /// Whether each ray's segment from its origin to distance `t_max` meets the
-/// ball of centre `center` and radius² `radius_sq`, inside included: the
-/// cull before the sphere tests of a packet.
+/// ball, inside included: the cull before the sphere tests of a packet.
 #[inline(always)]
-pub fn meets_ball<R: Real>(ray: &Ray<R>, center: Vec3, radius_sq: f32, t_max: R) -> R::M {
-    let f = ray.origin - V3::splat(center);
+pub fn meets_ball<R: Real>(ray: &Ray<R>, ball: &Ball, t_max: R) -> R::M {
+    let f = ray.origin - V3::splat(ball.center);
     let closest = (-f.dot(ray.dir)).max(R::splat(0.0)).min(t_max);
-    (f + ray.dir * closest).length_squared().le(R::splat(radius_sq))
+    (f + ray.dir * closest).length_squared().le(R::splat(ball.radius_sq))
 }
 
 /// Spheres at least this large are intersected in f64 ([`hit_sphere_wide`]).

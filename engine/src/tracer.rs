@@ -12,7 +12,7 @@ use crate::camera::{overlap, CameraRays, EVERYWHERE};
 use crate::color::{encode, pack};
 use crate::fixed::List;
 use crate::scene::{plane_axes, Scene, Shape, Texture, MAX_LIGHTS, MAX_OBJECTS};
-use crate::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect, WIDE_RADIUS};
+use crate::shapes::{bounding_ball, Ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect, WIDE_RADIUS};
 use crate::simd::{pow01, powf, Mask, Portable, Real, LANES};
 use crate::vec::{Ray, V3};
 use crate::{InLanes, Isa};
@@ -277,9 +277,9 @@ pub struct Tracer {
     surfaces: [Surface; MAX_OBJECTS],
     /// Refractive spheres, for the medium a refracted ray travels in.
     glass: List<(SphereData, f32), MAX_OBJECTS>,
-    /// A ball around all of `spheres` (centre, radius²): a packet whose rays
-    /// all miss it skips every sphere test.
-    bound: (Vec3, f32),
+    /// A ball around all of `spheres`: a packet whose rays all miss it skips
+    /// every sphere test.
+    bound: Ball,
     background: Vec3,
     zenith: Vec3,
     ambient: Vec3,
@@ -326,7 +326,7 @@ impl Tracer {
             lights: List::new(),
             surfaces: [Surface::default(); MAX_OBJECTS],
             glass: List::new(),
-            bound: (Vec3::ZERO, 0.0),
+            bound: bounding_ball(core::iter::empty()),
             background: scene.background,
             zenith: scene.zenith,
             ambient: scene.ambient,
@@ -488,7 +488,7 @@ impl Tracer {
             id = R::select(closer, R::splat(object as f32), id);
         };
         let on_screen = |screen: &[f32; 4]| pixels.is_none_or(|p| overlap(screen, p));
-        if pixels.is_some() || meets_ball(ray, self.bound.0, self.bound.1, R::splat(f32::INFINITY)).any() {
+        if pixels.is_some() || meets_ball(ray, &self.bound, R::splat(f32::INFINITY)).any() {
             for s in self.spheres.iter().filter(|s| on_screen(&s.screen)) {
                 let (ts, m) = hit_sphere(ray, s.center, s.radius_sq);
                 take(ts, m, s.id, &mut t);
@@ -515,7 +515,7 @@ impl Tracer {
     fn transmittance<R: Real>(&self, ray: &Ray<R>, t_max: R, active: R::M) -> R {
         let zero = R::splat(0.0);
         let mut tr = R::select(active, R::splat(1.0), zero);
-        if (meets_ball(ray, self.bound.0, self.bound.1, t_max) & active).any() {
+        if (meets_ball(ray, &self.bound, t_max) & active).any() {
             for s in self.spheres.iter() {
                 tr = R::select(crosses_sphere(ray, s.center, s.radius_sq, t_max), tr * R::splat(s.transmit), tr);
                 if !tr.gt(zero).any() {

@@ -358,21 +358,21 @@ fn property_the_bounding_ball_never_culls_a_hit_or_a_shadow() {
         let s = 10f64.powf(rng.range(-2.0, 4.0));
         let at = DVec3::new(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), rng.range(-50.0, 50.0)) * s;
         let spheres: Vec<(Vec3, f32)> = (0..1 + rng.next() % 8).map(|_| ((at + rng.direction() * rng.range(0.0, 5.0) * s).as_vec3(), (rng.range(0.05, 2.0) * s) as f32)).collect();
-        let (center, radius_sq) = bounding_ball(spheres.iter().copied());
+        let ball = bounding_ball(spheres.iter().copied());
         for _ in 0..20 {
             let o = (at + rng.direction() * rng.range(0.0, 12.0) * s).as_vec3();
             let d = rng.direction().as_vec3().normalize();
             let t_max = (rng.range(0.0, 15.0) * s) as f32;
             let r = ray(o, d);
-            let meets = |t: f32| meets_ball(&r, center, radius_sq, Portable::splat(t)).bits() & 1 != 0;
+            let meets = |t: f32| meets_ball(&r, &ball, Portable::splat(t)).bits() & 1 != 0;
             for &(c, radius) in &spheres {
                 if first(hit_sphere(&r, c, radius * radius)).is_some() {
                     hits += 1;
-                    assert!(meets(f32::INFINITY), "ray {o} -> {d} hits sphere {c} r {radius}, but misses the ball {center} r² {radius_sq}");
+                    assert!(meets(f32::INFINITY), "ray {o} -> {d} hits sphere {c} r {radius}, but misses the ball {ball:?}");
                 }
                 if crosses_sphere(&r, c, radius * radius, Portable::splat(t_max)).bits() & 1 != 0 {
                     crossings += 1;
-                    assert!(meets(t_max), "segment {o} -> {d} to {t_max} crosses sphere {c} r {radius}, but misses the ball {center} r² {radius_sq}");
+                    assert!(meets(t_max), "segment {o} -> {d} to {t_max} crosses sphere {c} r {radius}, but misses the ball {ball:?}");
                 }
             }
         }

@@ -17,9 +17,8 @@ use args::Mode;
 use core::ffi::{c_char, c_int, CStr};
 use core::mem::MaybeUninit;
 use raytro_engine::frame::{Frame, MAX_SIDE};
-use raytro_engine::subdivision::{Rule, Settings, DEFAULT_SQUARE};
+use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
-use raytro_engine::Isa;
 use sys::Mem;
 use threads::Pool;
 use x11::Event;
@@ -45,7 +44,7 @@ pub extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
     let args = (1..argc.max(1) as usize).map(|i| unsafe { CStr::from_ptr(*argv.add(i)) }.to_bytes());
     let mode = args::parse(args, timeline.duration()).unwrap_or_else(|m| sys::fail(2, &m));
     // The player's settings: the same pixels for the same moment and size.
-    let settings = Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect(), show_points: false };
+    let settings = Settings::default();
     let mut pool = Pool::start();
     match mode {
         Mode::Frame { t, width, height } => write_frame(timeline, &mut pool, &settings, t, width, height),
