@@ -393,28 +393,21 @@ impl Tracer {
         t
     }
 
-    /// Traces one packet through the centres of pixels `(px[i], py[i])` and
-    /// stores the first `out.len()` results. Lanes past that are traced too
-    /// (callers repeat a valid point there) but not stored.
+    /// Traces one packet through the centres of pixels `(px[i], py[i])`: the
+    /// encoded and the linear colour of every lane, and its trail. The first
+    /// `n` lanes count as points; callers repeat a valid point in the rest.
     #[inline(always)]
-    pub fn trace_packet<R: Real, const SIG: bool>(&self, px: [f32; LANES], py: [f32; LANES], out: &mut [Sample], stats: &mut Stats) {
-        debug_assert!(out.len() <= LANES);
-        stats.points += out.len() as u64;
+    fn trace_lanes<R: Real, const SIG: bool>(&self, px: [f32; LANES], py: [f32; LANES], n: usize, stats: &mut Stats) -> ([u32; LANES], V3<R>, Trail<R>) {
+        debug_assert!(n <= LANES);
+        stats.points += n as u64;
         let ray = self.camera.rays(R::from_array(px), R::from_array(py));
         let pixels = [min_lane(px), min_lane(py), max_lane(px), max_lane(py)];
         let (color, trail) = self.trace_tree::<R, SIG>(ray, pixels, stats);
         let inf = R::splat(f32::INFINITY);
         let finite = color.x.abs().lt(inf) & color.y.abs().lt(inf) & color.z.abs().lt(inf);
-        stats.non_finite += ((!finite).bits() & ((1 << out.len()) - 1)).count_ones() as u64;
+        stats.non_finite += ((!finite).bits() & ((1 << n) - 1)).count_ones() as u64;
         let (r, g, b) = (self.encode(color.x), self.encode(color.y), self.encode(color.z));
-        let rgb: [u32; LANES] = core::array::from_fn(|i| pack(r[i], g[i], b[i]));
-        if SIG {
-            trail.samples(&rgb, color, out);
-        } else {
-            for (s, &rgb) in out.iter_mut().zip(&rgb) {
-                *s = Sample { rgb, ..Sample::default() };
-            }
-        }
+        (core::array::from_fn(|i| pack(r[i], g[i], b[i])), color, trail)
     }
 
     /// The checker of object `id`, if it is a textured surface.
@@ -453,18 +446,27 @@ impl Tracer {
         let all = R::splat(0.0).eq(R::splat(0.0));
         let mut color = V3::<R>::zero();
         let mut trail = Trail::new();
+        // Refracted children wait on the stack; the reflected one, visited
+        // first, is walked straight away without the round trip through it.
         let mut stack: [Option<Node<R>>; STACK] = [None; STACK];
-        stack[0] = Some(Node { ray, active: all, weight: R::splat(1.0), depth: 0, kind: KIND_PRIMARY });
-        let mut top = 1;
-        while top > 0 {
-            top -= 1;
-            let Some(node) = stack[top].take() else { break };
-            let children = self.shade::<R, SIG>(&node, &pixels, &mut color, &mut trail, stats);
-            for child in children.into_iter().flatten() {
-                debug_assert!(top < STACK);
-                stack[top] = Some(child);
-                top += 1;
-            }
+        let mut top = 0;
+        let mut next = Some(Node { ray, active: all, weight: R::splat(1.0), depth: 0, kind: KIND_PRIMARY });
+        while let Some(node) = next {
+            let [refracted, reflected] = self.shade::<R, SIG>(&node, &pixels, &mut color, &mut trail, stats);
+            next = match (refracted, reflected) {
+                (Some(refracted), Some(reflected)) => {
+                    debug_assert!(top < STACK);
+                    stack[top] = Some(refracted);
+                    top += 1;
+                    Some(reflected)
+                }
+                (Some(child), None) | (None, Some(child)) => Some(child),
+                (None, None) if top > 0 => {
+                    top -= 1;
+                    stack[top].take()
+                }
+                (None, None) => None,
+            };
         }
         (color, trail)
     }
@@ -826,38 +828,51 @@ impl Tracer {
     /// the instruction set `isa`, with the id, light and detail signatures the
     /// subdivision compares. The result is the same for every `isa`.
     pub fn trace(&self, isa: Isa, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
-        self.trace_isa::<true>(isa, points, out, stats)
-    }
-
-    /// [`Tracer::trace`] for the per-pixel reference: colours only, the
-    /// signatures are left 0 (their bookkeeping is a third of the work).
-    pub fn trace_colors(&self, isa: Isa, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
-        self.trace_isa::<false>(isa, points, out, stats)
-    }
-
-    fn trace_isa<const SIG: bool>(&self, isa: Isa, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
         debug_assert_eq!(points.len(), out.len());
         /// A list of points to trace, in whichever lanes [`Isa::run`] picks.
-        struct Job<'a, const SIG: bool>(&'a Tracer, &'a [(u16, u16)], &'a mut [Sample], &'a mut Stats);
-        impl<const SIG: bool> InLanes for Job<'_, SIG> {
+        struct Job<'a>(&'a Tracer, &'a [(u16, u16)], &'a mut [Sample], &'a mut Stats);
+        impl InLanes for Job<'_> {
             type Output = ();
             #[inline(always)]
             fn run<R: Real>(self) {
-                self.0.trace_all::<R, SIG>(self.1, self.2, self.3)
+                let Job(tracer, points, out, stats) = self;
+                for (p, o) in points.chunks(LANES).zip(out.chunks_mut(LANES)) {
+                    // A short last packet repeats its last point in the spare lanes.
+                    let lane = |i: usize| p[i.min(p.len() - 1)];
+                    let px = core::array::from_fn(|i| lane(i).0 as f32);
+                    let py = core::array::from_fn(|i| lane(i).1 as f32);
+                    let (rgb, color, trail) = tracer.trace_lanes::<R, true>(px, py, o.len(), stats);
+                    trail.samples(&rgb, color, o);
+                }
             }
         }
-        isa.run(Job::<SIG>(self, points, out, stats))
+        isa.run(Job(self, points, out, stats))
     }
 
-    #[inline(always)]
-    fn trace_all<R: Real, const SIG: bool>(&self, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
-        for (p, o) in points.chunks(LANES).zip(out.chunks_mut(LANES)) {
-            // A short last packet repeats its last point in the spare lanes.
-            let lane = |i: usize| p[i.min(p.len() - 1)];
-            let px = core::array::from_fn(|i| lane(i).0 as f32);
-            let py = core::array::from_fn(|i| lane(i).1 as f32);
-            self.trace_packet::<R, SIG>(px, py, o, stats);
+    /// The per-pixel reference's trace: the encoded colours of pixels
+    /// `(x0 + i, y)` into `out[i]`, without the signatures (their
+    /// bookkeeping is a third of the work).
+    pub fn trace_row(&self, isa: Isa, x0: u32, y: u32, out: &mut [u32], stats: &mut Stats) {
+        /// A run of pixels of one row, in whichever lanes [`Isa::run`] picks.
+        struct Row<'a>(&'a Tracer, u32, u32, &'a mut [u32], &'a mut Stats);
+        impl InLanes for Row<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn run<R: Real>(self) {
+                let Row(tracer, x0, y, out, stats) = self;
+                let py = [y as f32; LANES];
+                for (k, o) in out.chunks_mut(LANES).enumerate() {
+                    let x = x0 as usize + k * LANES;
+                    let px = core::array::from_fn(|i| (x + i.min(o.len() - 1)) as f32);
+                    let (rgb, _, _) = tracer.trace_lanes::<R, false>(px, py, o.len(), stats);
+                    match <&mut [u32; LANES]>::try_from(&mut *o) {
+                        Ok(full) => *full = rgb,
+                        Err(_) => o.copy_from_slice(&rgb[..o.len()]),
+                    }
+                }
+            }
         }
+        isa.run(Row(self, x0, y, out, stats))
     }
 }
 
