@@ -4,6 +4,8 @@
 //! share their corner pixels. Only corners are traced at first; a square whose
 //! corners agree is filled without tracing, one whose corners disagree is split
 //! into four (tracing its edge midpoints and centre), down to single pixels.
+//! In that last split the improved rule traces an edge midpoint only where
+//! the edge's two ends disagree; elsewhere the pixel is their mean.
 //! A fill writes its square without the right and bottom edges, which the
 //! next square fills, so each pixel is written once.
 //! Squares at the right and bottom edge of a frame whose size is not a multiple
@@ -88,6 +90,22 @@ pub fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
             }
         }
     }
+}
+
+/// For the improved rule, whether the pixel between corners `a` and `b`, two
+/// pixels apart on the edge of a square being split into single pixels, is
+/// their mean instead of traced. They must agree on everything the rule
+/// compares at that size: the bet the rule makes on a square whose corners
+/// agree, made on the one pixel between two of them.
+#[inline(always)]
+pub fn edge_agrees(rule: Rule, a: &Sample, b: &Sample) -> bool {
+    rule == Rule::Improved && a.ids == b.ids && a.detail == b.detail && a.cell == b.cell
+}
+
+/// The mean of two packed colours, channel by channel, rounded up.
+#[inline(always)]
+fn mean_rgb(a: u32, b: u32) -> u32 {
+    (a | b) - (((a ^ b) & 0x00fe_fefe) >> 1)
 }
 
 /// How a frame is refined.
@@ -315,6 +333,18 @@ impl Block<'_> {
                     Fill::Split => {
                         let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
                         let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
+                        // Into single pixels: each edge midpoint between
+                        // agreeing corners is their mean, not traced.
+                        let mut mean = [None; 4];
+                        if w <= 2 && h <= 2 {
+                            let (cx, cy) = (r.x0 + 1, r.y0 + 1);
+                            let edges = [(w, (cx, r.y0), 0, 1), (h, (r.x0, cy), 0, 2), (h, (r.x1, cy), 1, 3), (w, (cx, r.y1), 2, 3)];
+                            for (m, (len, at, a, b)) in mean.iter_mut().zip(edges) {
+                                if len == 2 && edge_agrees(self.settings.rule, c[a], c[b]) {
+                                    *m = Some((at, mean_rgb(c[a].rgb, c[b].rgb)));
+                                }
+                            }
+                        }
                         let xs = [(r.x0, mx.unwrap_or(r.x1)), (mx.unwrap_or(r.x1), r.x1)];
                         let ys = [(r.y0, my.unwrap_or(r.y1)), (my.unwrap_or(r.y1), r.y1)];
                         for (y0, y1) in ys.into_iter().take(1 + my.is_some() as usize) {
@@ -323,8 +353,15 @@ impl Block<'_> {
                                 n_next += 1;
                                 // The child's corners: new ones are edge midpoints or the centre.
                                 for (x, y) in [(x0, y0), (x1, y0), (x0, y1), (x1, y1)] {
-                                    s.want(x as usize, y as usize, &mut n_todo);
+                                    if !mean.iter().flatten().any(|&(at, _)| at == (x, y)) {
+                                        s.want(x as usize, y as usize, &mut n_todo);
+                                    }
                                 }
+                            }
+                        }
+                        for ((x, y), rgb) in mean.into_iter().flatten() {
+                            if (y as usize) < self.rows {
+                                self.out[y as usize * self.width + self.x as usize + x as usize] = rgb;
                             }
                         }
                     }
@@ -561,6 +598,21 @@ mod tests {
             let shadowed = Sample { detail: 9, ..highlight };
             assert_eq!(classify(Rule::Improved, [a, a, shadowed, a].each_ref(), span), Fill::Split, "hard and soft, span {span}");
         }
+    }
+
+    #[test]
+    fn edge_midpoints_between_agreeing_corners_are_their_mean() {
+        let a = sample(0x102030, 1, 1, 7);
+        // Colours and soft features may differ (below SOFT_SPAN they fade smoothly).
+        assert!(edge_agrees(Rule::Improved, &a, &Sample { rgb: 0x405060, soft: 3, lights: 2, ..a }));
+        assert!(!edge_agrees(Rule::Improved, &a, &Sample { ids: 2, ..a }), "other objects");
+        assert!(!edge_agrees(Rule::Improved, &a, &Sample { detail: 8, ..a }), "a shadow or a secondary cell between");
+        assert!(!edge_agrees(Rule::Improved, &a, &Sample { cell: 5, ..a }), "another texture cell");
+        assert!(!edge_agrees(Rule::Thesis, &a, &a), "the thesis rule traces every pixel of a split square");
+        assert_eq!(mean_rgb(0x000000, 0x010203), 0x010102, "rounded up per channel");
+        assert_eq!(mean_rgb(0xffffff, 0x000000), 0x808080);
+        assert_eq!(mean_rgb(0xff00ff, 0x00ff00), 0x808080, "no carry between channels");
+        assert_eq!(mean_rgb(0x123456, 0x123456), 0x123456);
     }
 
     fn thesis_frame(w: u32, h: u32) -> Frame<'static> {
