@@ -59,6 +59,9 @@ pub trait Real:
     fn bits_as_value(self) -> Self;
     /// Integral `self` converted to `i32`, the bits read as a float.
     fn value_as_bits(self) -> Self;
+    /// The hash step [`mix_u32`] on the bit patterns of `self` and `v`, lane
+    /// by lane: signatures hashed in the vector, not lane by lane.
+    fn mix_bits(self, v: Self) -> Self;
 
     #[inline(always)]
     fn gt(self, o: Self) -> Self::M {
@@ -83,6 +86,18 @@ pub trait Real:
     fn recip(self) -> Self {
         Self::splat(1.0) / self
     }
+}
+
+/// Multiplier and offset of [`mix_u32`].
+const MIX_MUL: u32 = 0x9e37_79b1;
+const MIX_ADD: u32 = 0x7f4a_7c15;
+
+/// Order-dependent hash step for the id and detail signatures (add,
+/// multiply and xor-shift, so that no two small inputs cancel).
+#[inline(always)]
+pub fn mix_u32(h: u32, v: u32) -> u32 {
+    let x = (h ^ v).wrapping_add(MIX_ADD).wrapping_mul(MIX_MUL);
+    x ^ x >> 15
 }
 
 /// Floor by truncation, the same formula on every instruction set.
@@ -283,6 +298,10 @@ impl Real for Portable {
     fn value_as_bits(self) -> Self {
         self.map(|a| f32::from_bits(a as i32 as u32))
     }
+    #[inline(always)]
+    fn mix_bits(self, v: Self) -> Self {
+        self.zip(v, |h, v| f32::from_bits(mix_u32(h.to_bits(), v.to_bits())))
+    }
 }
 
 // ---------------------------------------------------------------- x86-64
@@ -465,6 +484,21 @@ mod x86 {
         fn value_as_bits(self) -> Self {
             unsafe { Sse(self.0.map(|a| _mm_castsi128_ps(_mm_cvttps_epi32(a)))) }
         }
+        #[inline(always)]
+        fn mix_bits(self, v: Self) -> Self {
+            unsafe {
+                let f = |h: __m128, v: __m128| {
+                    let x = _mm_add_epi32(_mm_xor_si128(_mm_castps_si128(h), _mm_castps_si128(v)), _mm_set1_epi32(MIX_ADD as i32));
+                    // SSE2 has no 32-bit multiply: even and odd lanes apart.
+                    let k = _mm_set1_epi32(MIX_MUL as i32);
+                    let even = _mm_mul_epu32(x, k);
+                    let odd = _mm_mul_epu32(_mm_srli_epi64(x, 32), k);
+                    let x = _mm_unpacklo_epi32(_mm_shuffle_epi32(even, 0b00_00_10_00), _mm_shuffle_epi32(odd, 0b00_00_10_00));
+                    _mm_castsi128_ps(_mm_xor_si128(x, _mm_srli_epi32(x, 15)))
+                };
+                Sse([f(self.0[0], v.0[0]), f(self.0[1], v.0[1])])
+            }
+        }
     }
 
     /// Eight lanes in one AVX register. Values of this type are only made
@@ -605,6 +639,14 @@ mod x86 {
         fn value_as_bits(self) -> Self {
             unsafe { Avx(_mm256_castsi256_ps(_mm256_cvttps_epi32(self.0))) }
         }
+        #[inline(always)]
+        fn mix_bits(self, v: Self) -> Self {
+            unsafe {
+                let x = _mm256_xor_si256(_mm256_castps_si256(self.0), _mm256_castps_si256(v.0));
+                let x = _mm256_mullo_epi32(_mm256_add_epi32(x, _mm256_set1_epi32(MIX_ADD as i32)), _mm256_set1_epi32(MIX_MUL as i32));
+                Avx(_mm256_castsi256_ps(_mm256_xor_si256(x, _mm256_srli_epi32(x, 15))))
+            }
+        }
     }
 }
 
@@ -649,6 +691,14 @@ mod tests {
         assert_eq!(pa.eq(pb).bits(), ra.eq(rb).bits());
         assert_eq!((!pa.lt(pb)).bits(), (!ra.lt(rb)).bits());
         same(Portable::select(pa.lt(pb), pa, pb), R::select(ra.lt(rb), ra, rb), "select");
+        // Hashing works on bit patterns, NaNs included: compared bit for bit.
+        let h = [0, 1, 0x811c_9dc5, u32::MAX, 0x8000_0000, 12345, 0x7fc0_0001, 0xdead_beef];
+        let v = [7, 0, 0xffff_0000, 1, 0x7f80_0000, 54321, 2, 0x0bad_f00d];
+        let expected: [u32; LANES] = core::array::from_fn(|i| mix_u32(h[i], v[i]));
+        let (ph, pv) = (Portable(h.map(f32::from_bits)), Portable(v.map(f32::from_bits)));
+        let (rh, rv) = (R::from_array(h.map(f32::from_bits)), R::from_array(v.map(f32::from_bits)));
+        assert_eq!(ph.mix_bits(pv).to_array().map(f32::to_bits), expected, "portable mix_bits");
+        assert_eq!(rh.mix_bits(rv).to_array().map(f32::to_bits), expected, "mix_bits");
     }
 
     #[test]

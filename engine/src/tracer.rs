@@ -86,12 +86,13 @@ pub struct Checker {
 
 /// What a packet's ray tree leaves for the subdivision: signatures to
 /// compare, and the primary hit's texture and its light.
+/// Signatures are `u32` bit patterns held in the lanes (see [`Real::mix_bits`]).
 struct Trail<R: Real> {
-    ids: [u32; LANES],
-    lights: [u32; LANES],
-    cell: [u32; LANES],
-    detail: [u32; LANES],
-    soft: [u32; LANES],
+    ids: R,
+    lights: R,
+    cell: R,
+    detail: R,
+    soft: R,
     object: [u32; LANES],
     base: V3<R>,
     base_factor: V3<R>,
@@ -103,7 +104,8 @@ impl<R: Real> Trail<R> {
     #[inline(always)]
     fn new() -> Self {
         let zero = V3::zero();
-        let none = [0; LANES];
+        // The float 0.0 is the bit pattern 0.
+        let none = R::splat(0.0);
         Trail { ids: none, lights: none, cell: none, detail: none, soft: none, object: [MISS_ID; LANES], base: zero, base_factor: zero, texture_q: zero, texture_w: R::splat(0.0) }
     }
 
@@ -114,14 +116,16 @@ impl<R: Real> Trail<R> {
         let rest = color - self.base.mul_v(self.base_factor);
         let arrays = |v: V3<R>| [v.x.to_array(), v.y.to_array(), v.z.to_array()];
         let (factor, rest, q, w) = (arrays(self.base_factor), arrays(rest), arrays(self.texture_q), self.texture_w.to_array());
+        let bits = |v: R| v.to_array().map(f32::to_bits);
+        let (ids, lights, cell, detail, soft) = (bits(self.ids), bits(self.lights), bits(self.cell), bits(self.detail), bits(self.soft));
         for (i, s) in out.iter_mut().enumerate() {
             *s = Sample {
                 rgb: rgb[i],
-                ids: self.ids[i],
-                lights: self.lights[i],
-                cell: self.cell[i],
-                detail: self.detail[i],
-                soft: self.soft[i],
+                ids: ids[i],
+                lights: lights[i],
+                cell: cell[i],
+                detail: detail[i],
+                soft: soft[i],
                 object: self.object[i],
                 base_factor: [factor[0][i], factor[1][i], factor[2][i]],
                 rest: [rest[0][i], rest[1][i], rest[2][i]],
@@ -306,13 +310,6 @@ struct Node<R: Real> {
 /// sibling waiting.
 const STACK: usize = MAX_DEPTH as usize + 2;
 
-/// Order-dependent hash step for id and detail signatures (multiply and
-/// xor-shift, so that no two small inputs cancel).
-#[inline(always)]
-fn mix(h: u32, v: u32) -> u32 {
-    let x = (h ^ v).wrapping_add(0x7f4a_7c15).wrapping_mul(0x9e37_79b1);
-    x ^ x >> 15
-}
 
 impl Tracer {
     pub fn new(scene: &Scene, width: u32, height: u32) -> Tracer {
@@ -573,12 +570,8 @@ impl Tracer {
         // Ids are small integers held in float lanes; converted in the vector.
         let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
         if SIG {
-            let active_bits = node.active.bits();
-            for (i, (h, &id)) in trail.ids.iter_mut().zip(&id_lanes).enumerate() {
-                if active_bits >> i & 1 != 0 {
-                    *h = mix(*h, id * 4 + node.kind);
-                }
-            }
+            let step = (id * R::splat(4.0) + R::splat(node.kind as f32)).value_as_bits();
+            trail.ids = R::select(node.active, trail.ids.mix_bits(step), trail.ids);
         }
         let weight = R::select(node.active, node.weight, zero);
         let missed = id.eq(R::splat(MISS_ID as f32));
@@ -646,10 +639,11 @@ impl Tracer {
         let mut specular_sum = V3::zero();
         // Per light, for the signatures: the thesis light state (2 bits), and
         // for the improved rule the hard feature (cast shadow) apart from the
-        // soft ones (facing the light, highlight, near one), 1 bit each.
-        let mut states = [0u32; LANES];
-        let mut occluded = [0u32; LANES];
-        let mut soft = [0u32; LANES];
+        // soft ones (facing the light, highlight, near one), 1 bit each. The
+        // bits are summed as exact small integers in float lanes.
+        let mut states = zero;
+        let mut occluded = zero;
+        let mut soft = zero;
         // Shadow and reflected rays leave from the same point off the surface.
         let outward = offset_origin(p, n);
         for (j, light) in self.lights.iter().enumerate() {
@@ -681,13 +675,11 @@ impl Tracer {
                 let unshadowed = lit & tr.ge(R::splat(1.0));
                 let highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_highlight));
                 let near_highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_near));
-                let (fb, ub, hb, nb) = (facing.bits(), unshadowed.bits(), highlight.bits(), near_highlight.bits());
-                for i in 0..LANES {
-                    let state = if hb >> i & 1 != 0 { LIGHT_HIGHLIGHT } else if ub >> i & 1 != 0 { LIGHT_LIT } else { LIGHT_SHADOW };
-                    states[i] |= state << (2 * j);
-                    occluded[i] |= ((fb & !ub) >> i & 1) << j;
-                    soft[i] |= ((fb >> i & 1) | (hb >> i & 1) << 1 | (nb >> i & 1) << 2) << (3 * j);
-                }
+                let bit = |m: R::M, value: u32| R::select(m, R::splat(value as f32), zero);
+                let state = R::select(highlight, R::splat(LIGHT_HIGHLIGHT as f32), bit(unshadowed, LIGHT_LIT));
+                states = states + state * R::splat((1u32 << (2 * j)) as f32);
+                occluded = occluded + bit(facing & !unshadowed, 1 << j);
+                soft = soft + (bit(facing, 1) + bit(highlight, 2) + bit(near_highlight, 4)) * R::splat((1u32 << (3 * j)) as f32);
             }
         }
         local = V3::select(surface, base.mul_v(base_factor) + specular_sum, local);
@@ -708,35 +700,25 @@ impl Tracer {
         // cell of every hit and cast shadows (hard), terminators, highlights
         // and nearness to them (soft).
         if SIG {
-            let surface_bits = surface.bits();
             // The hash of each lane's texture cell; 0 on plain surfaces.
-            let textured_bits = textured.bits();
-            let cell_hashes: [u32; LANES] = match cells {
-                Some(cells) => {
-                    // Cells are integral floats (clamped to ±1e6): converted in the vector.
-                    let [x, y, z] = [cells[0].value_as_bits(), cells[1].value_as_bits(), cells[2].value_as_bits()];
-                    let cells = [x.to_array(), y.to_array(), z.to_array()].map(|c| c.map(f32::to_bits));
-                    core::array::from_fn(|i| {
-                        let hash = cells.iter().fold(0x811c_9dc5, |h, c| mix(h, c[i]));
-                        if textured_bits >> i & 1 != 0 { hash } else { 0 }
-                    })
+            // Cells are integral floats (clamped to ±1e6): converted in the vector.
+            let cell = match cells {
+                Some([x, y, z]) => {
+                    let seed = R::splat(f32::from_bits(0x811c_9dc5));
+                    let hash = seed.mix_bits(x.value_as_bits()).mix_bits(y.value_as_bits()).mix_bits(z.value_as_bits());
+                    R::select(textured, hash, zero)
                 }
-                None => [0; LANES],
+                None => zero,
             };
-            for i in 0..LANES {
-                if surface_bits >> i & 1 == 0 {
-                    continue;
-                }
-                let cell = cell_hashes[i];
-                if node.kind == KIND_PRIMARY {
-                    trail.lights[i] = states[i];
-                    trail.cell[i] = cell;
-                } else {
-                    trail.detail[i] = mix(trail.detail[i], cell);
-                }
-                trail.detail[i] = mix(trail.detail[i], occluded[i] | node.kind << 16);
-                trail.soft[i] = mix(trail.soft[i], soft[i]);
+            if node.kind == KIND_PRIMARY {
+                trail.lights = R::select(surface, states.value_as_bits(), trail.lights);
+                trail.cell = R::select(surface, cell, trail.cell);
+            } else {
+                trail.detail = R::select(surface, trail.detail.mix_bits(cell), trail.detail);
             }
+            let shadows = (occluded + R::splat((node.kind << 16) as f32)).value_as_bits();
+            trail.detail = R::select(surface, trail.detail.mix_bits(shadows), trail.detail);
+            trail.soft = R::select(surface, trail.soft.mix_bits(soft.value_as_bits()), trail.soft);
         }
 
         // Secondary rays, while their path weight stays above MIN_RAY_WEIGHT.
@@ -881,6 +863,7 @@ mod tests {
     use super::*;
     use crate::scene::{Camera, Light, Material, Object};
     use crate::test_support::{assert_approx_eq, assert_vec_approx};
+    use crate::simd::mix_u32;
     use glam::Vec2;
 
     fn scene(objects: &[(Shape, Material)], lights: &[Light]) -> Scene {
@@ -948,7 +931,7 @@ mod tests {
         let t = Tracer::new(&s, 8, 8);
         let (c, sample, _) = t.trace_ray(Vec3::ZERO, Vec3::new(1.0, 0.0, 0.0));
         assert_vec_approx(c, s.background, 1e-6);
-        assert_eq!(sample.ids, mix(0, MISS_ID * 4));
+        assert_eq!(sample.ids, mix_u32(0, MISS_ID * 4));
         let (c, _, _) = t.trace_ray(Vec3::ZERO, Vec3::Y);
         assert_vec_approx(c, s.zenith, 1e-6);
         let (c, _, _) = t.trace_ray(Vec3::ZERO, Vec3::Z);
