@@ -832,8 +832,8 @@ impl Tracer {
     }
 
     /// The per-pixel reference's trace: the encoded colours of pixels
-    /// `(x0 + i, y)` into `out[i]`, without the signatures (their
-    /// bookkeeping is a third of the work).
+    /// `(x0 + i, y)` into `out[i]`, without the signatures, which only the
+    /// subdivision compares.
     pub fn trace_row(&self, isa: Isa, x0: u32, y: u32, out: &mut [u32], stats: &mut Stats) {
         /// A run of pixels of one row, in whichever lanes [`Isa::run`] picks.
         struct Row<'a>(&'a Tracer, u32, u32, &'a mut [u32], &'a mut Stats);
