@@ -360,9 +360,7 @@ impl Block<'_> {
                             }
                         }
                         for ((x, y), rgb) in mean.into_iter().flatten() {
-                            if (y as usize) < self.rows {
-                                self.out[y as usize * self.width + self.x as usize + x as usize] = rgb;
-                            }
+                            self.put(x as usize, y as usize, rgb);
                         }
                     }
                 }
@@ -373,11 +371,16 @@ impl Block<'_> {
         }
         // Traced points always show their own colour, over any fill.
         for &i in &s.done[..s.n_done] {
-            let (gx, gy) = (i as usize % GRID, i as usize / GRID);
-            if gy < self.rows {
-                let rgb = if self.settings.show_points { POINT_MARK } else { s.samples[i as usize].rgb };
-                self.out[gy * self.width + self.x as usize + gx] = rgb;
-            }
+            let rgb = if self.settings.show_points { POINT_MARK } else { s.samples[i as usize].rgb };
+            self.put(i as usize % GRID, i as usize / GRID, rgb);
+        }
+    }
+
+    /// Writes the pixel of grid point `(gx, gy)`, if it is in this band.
+    #[inline(always)]
+    fn put(&mut self, gx: usize, gy: usize, rgb: u32) {
+        if gy < self.rows {
+            self.out[gy * self.width + self.x as usize + gx] = rgb;
         }
     }
 
