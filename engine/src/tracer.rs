@@ -655,12 +655,20 @@ impl Tracer {
             if !facing.any() {
                 continue;
             }
-            stats.shadow += facing.bits().count_ones() as u64;
-            let shadow_ray = Ray { origin: outward, dir: l };
-            let tr = self.transmittance(&shadow_ray, dist, facing);
-            let lit = facing & tr.gt(zero);
             // Phong: r is l mirrored about n; v·r = -d·r.
             let v_dot_r = -ray.dir.dot(n * (n_dot_l * R::splat(2.0)) - l);
+            // Without a diffuse term, the light shows only inside the cone of
+            // its specular term: elsewhere its shadow is invisible, so no
+            // shadow ray is traced and the lane counts as lit (glass).
+            let seen = facing & (!diffuse.eq(zero) | v_dot_r.gt(cos_specular));
+            let tr = if seen.any() {
+                stats.shadow += seen.bits().count_ones() as u64;
+                self.transmittance(&Ray { origin: outward, dir: l }, dist, seen)
+            } else {
+                zero
+            };
+            let tr = R::select(seen, tr, R::select(facing, R::splat(1.0), zero));
+            let lit = facing & tr.gt(zero);
             let specular_lanes = lit & v_dot_r.gt(cos_specular);
             let spec = if specular_lanes.any() {
                 R::select(specular_lanes, pow01(v_dot_r.min(R::splat(1.0)), shininess) * specular * tr, zero)
@@ -958,6 +966,29 @@ mod tests {
         let (c, sample, _) = t.trace_ray(eye, p - eye);
         assert_eq!(sample.lights & 3, LIGHT_SHADOW, "blocked point is in shadow");
         assert_vec_approx(c, plain.color * s.ambient, 1e-5);
+    }
+
+    #[test]
+    fn no_shadow_ray_where_a_light_cannot_show() {
+        // A plane without a diffuse term shows a light only in its highlight.
+        let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+        let shiny = Material { diffuse: 0.0, specular: 0.9, shininess: 120.0, ..matte() };
+        let lights = [light(Vec3::new(0.0, 4.0, 0.0))];
+        let blocker = (sphere(Vec3::new(3.0, 2.0, 0.0), 0.5), matte());
+        let eye = Vec3::new(0.0, 1.0, -3.0);
+        let open = Tracer::new(&scene(&[(floor, shiny)], &lights), 8, 8);
+        let blocked = Tracer::new(&scene(&[(floor, shiny), blocker], &lights), 8, 8);
+        // Far from the highlight and under the blocker: no shadow ray, and the
+        // colour of the unblocked scene.
+        let p = Vec3::new(6.0, 0.0, 0.0);
+        let (c, sample, stats) = blocked.trace_ray(eye, p - eye);
+        assert_eq!(stats.shadow, 0, "no shadow ray outside the specular cone");
+        assert_eq!(sample.lights & 3, LIGHT_LIT, "an invisible shadow is no feature");
+        assert_vec_approx(c, open.trace_ray(eye, p - eye).0, 1e-6);
+        // In the highlight (the mirror direction of the eye), the ray is traced.
+        let (_, sample, stats) = open.trace_ray(eye, Vec3::new(0.0, 0.0, -2.4) - eye);
+        assert_eq!(stats.shadow, 1);
+        assert_eq!(sample.lights & 3, LIGHT_HIGHLIGHT);
     }
 
     #[test]
