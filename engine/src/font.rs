@@ -225,12 +225,19 @@ mod tests {
     }
 
     #[test]
-    fn small_text_keeps_its_ink() {
-        // At 0.5 pixels per font pixel a pixel covers 2x2 font pixels.
-        let l = Layout { text: "H", left: 0.0, top: 0.0, cell: 0.5, rgb: [255; 3], alpha: 1.0 };
-        let total: f32 = (0..4).flat_map(|y| (0..3).map(move |x| (x, y))).map(|(x, y)| l.coverage(x, y, 0.0)).sum();
-        let ink = glyph(b'H').iter().map(|r| r.count_ones()).sum::<u32>() as f32 * 0.25;
-        assert!((total - ink).abs() < 1e-4, "coverage {total} vs ink area {ink}");
+    fn coverage_sums_to_the_ink_area_at_any_size() {
+        // From 2x2 font pixels per pixel (small text) to one font pixel over
+        // many pixels (titles), at whole and fractional positions.
+        let ink = glyph(b'H').iter().map(|r| r.count_ones()).sum::<u32>() as f32;
+        for cell in [0.5, 1.0, 1.7, 3.0, 10.0] {
+            for (left, top) in [(0.0, 0.0), (0.5, 0.25), (0.3, 0.9)] {
+                let l = Layout { text: "H", left, top, cell, rgb: [255; 3], alpha: 1.0 };
+                let (w, h) = ((6.0 * cell) as u32 + 2, (8.0 * cell) as u32 + 2);
+                let total: f32 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| l.coverage(x, y, 0.0)).sum();
+                let area = ink * cell * cell;
+                assert!((total - area).abs() < 1e-3 * area, "cell {cell} at ({left}, {top}): coverage {total} vs ink area {area}");
+            }
+        }
     }
 
     #[test]
