@@ -43,10 +43,10 @@ pub enum Rule {
     /// ray path and equal light states fill by bilinear interpolation.
     Thesis,
     /// The thesis rule split in two. Hard features (objects along the path,
-    /// cast shadows and texture cells at every hit) must agree even when the
-    /// colours are equal, down to single pixels; soft ones (terminators,
-    /// highlights and nearness to them, at every hit) down to
-    /// [`SOFT_SPAN`]. Where only the primary hit's texture cell differs, the
+    /// shadows of opaque objects and texture cells at every hit) must agree
+    /// even when the colours are equal, down to single pixels; soft ones
+    /// (terminators, highlights and nearness to them, faint shadows cast
+    /// through glass only, at every hit) down to [`SOFT_SPAN`]. Where only the primary hit's texture cell differs, the
     /// texture is evaluated per pixel instead of splitting (thesis ch. 4
     /// names texture detail and small highlights between corners as what its
     /// rule loses).

@@ -55,13 +55,14 @@ pub struct Sample {
     /// Hash of the texture cell of the primary hit (0 on plain surfaces).
     pub cell: u32,
     /// Hash of the hard features along the path that the thesis rule does
-    /// not see: cast shadows at every hit and texture cells of secondary
-    /// hits. The improved rule compares it instead of `lights`.
+    /// not see: shadows of opaque objects at every hit and texture cells of
+    /// secondary hits. The improved rule compares it instead of `lights`.
     pub detail: u32,
     /// Hash of the soft features along the path: facing each light,
-    /// highlights and nearness to them, at every hit. Diffuse and specular
-    /// terms fade smoothly across them, so the improved rule resolves them
-    /// only to a few pixels.
+    /// highlights and nearness to them, faint shadows cast through glass
+    /// only, at every hit. Diffuse and specular terms fade smoothly across
+    /// them, or change little, so the improved rule resolves them only to a
+    /// few pixels.
     pub soft: u32,
     /// Id of the primary hit ([`MISS_ID`] for the sky).
     pub object: u32,
@@ -638,8 +639,9 @@ impl Tracer {
         let mut base_factor = V3::splat(self.ambient) * pick(|s| s.ambient);
         let mut specular_sum = V3::zero();
         // Per light, for the signatures: the thesis light state (2 bits), and
-        // for the improved rule the hard feature (cast shadow) apart from the
-        // soft ones (facing the light, highlight, near one), 1 bit each. The
+        // for the improved rule the hard feature (opaque shadow) apart from
+        // the soft ones (facing the light, highlight, near one, shadow through
+        // glass), 1 bit each. The
         // bits are summed as exact small integers in float lanes.
         let mut states = zero;
         let mut occluded = zero;
@@ -679,15 +681,18 @@ impl Tracer {
             base_factor = base_factor + V3::select(lit, light_color * (diffuse * n_dot_l * tr), V3::zero());
             specular_sum = specular_sum + V3::select(lit, light_color * spec, V3::zero());
             if SIG {
-                // Fully lit (tr = 1) or highlighted; any occluder counts as shadow.
+                // Fully lit (tr = 1) or highlighted. An opaque occluder's
+                // shadow is hard; one seen through glass only (0 < tr < 1) is
+                // faint, and soft.
                 let unshadowed = lit & tr.ge(R::splat(1.0));
+                let faint = lit & !unshadowed;
                 let highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_highlight));
                 let near_highlight = unshadowed & v_dot_r.gt(pick(|s| s.cos_near));
                 let bit = |m: R::M, value: u32| R::select(m, R::splat(value as f32), zero);
                 let state = R::select(highlight, R::splat(LIGHT_HIGHLIGHT as f32), bit(unshadowed, LIGHT_LIT));
                 states = states + state * R::splat((1u32 << (2 * j)) as f32);
-                occluded = occluded + bit(facing & !unshadowed, 1 << j);
-                soft = soft + (bit(facing, 1) + bit(highlight, 2) + bit(near_highlight, 4)) * R::splat((1u32 << (3 * j)) as f32);
+                occluded = occluded + bit(facing & !lit, 1 << j);
+                soft = soft + (bit(facing, 1) + bit(highlight, 2) + bit(near_highlight, 4) + bit(faint, 8)) * R::splat((1u32 << (4 * j)) as f32);
             }
         }
         local = V3::select(surface, base.mul_v(base_factor) + specular_sum, local);
@@ -705,8 +710,8 @@ impl Tracer {
         }
 
         // Thesis: light states of the primary hit. Improved rule: the texture
-        // cell of every hit and cast shadows (hard), terminators, highlights
-        // and nearness to them (soft).
+        // cell of every hit and opaque shadows (hard), terminators,
+        // highlights, nearness to them and shadows through glass (soft).
         if SIG {
             // The hash of each lane's texture cell; 0 on plain surfaces.
             // Cells are integral floats (clamped to ±1e6): converted in the vector.
@@ -966,6 +971,24 @@ mod tests {
         let (c, sample, _) = t.trace_ray(eye, p - eye);
         assert_eq!(sample.lights & 3, LIGHT_SHADOW, "blocked point is in shadow");
         assert_vec_approx(c, plain.color * s.ambient, 1e-5);
+    }
+
+    #[test]
+    fn opaque_shadows_are_hard_and_shadows_through_glass_soft() {
+        let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+        let plain = Material { specular: 0.0, ..matte() };
+        let lights = [light(Vec3::new(0.0, 4.0, 0.0))];
+        // Straight below the light's path: an opaque ball over x = -3, glass over x = 3.
+        let opaque = (sphere(Vec3::new(-1.5, 2.0, 0.0), 0.5), plain);
+        let s = scene(&[(floor, plain), opaque, (sphere(Vec3::new(1.5, 2.0, 0.0), 0.5), glass(1.5))], &lights);
+        let t = Tracer::new(&s, 8, 8);
+        let eye = Vec3::new(0.0, 1.0, -3.0);
+        let at = |x: f32| t.trace_ray(eye, Vec3::new(x, 0.0, 0.0) - eye).1;
+        let (dark, faint, open) = (at(-3.0), at(3.0), at(1.0));
+        assert_eq!((dark.lights & 3, faint.lights & 3, open.lights & 3), (LIGHT_SHADOW, LIGHT_SHADOW, LIGHT_LIT), "thesis light states");
+        assert_ne!(dark.detail, faint.detail, "opaque against glass shadow is a hard edge");
+        assert_eq!(faint.detail, open.detail, "a shadow through glass is no hard edge");
+        assert_ne!(faint.soft, open.soft, "but a soft one");
     }
 
     #[test]
