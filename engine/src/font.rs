@@ -165,6 +165,21 @@ impl<'a> Layout<'a> {
         (area / (inv * inv)).min(1.0)
     }
 
+    /// [`Layout::coverage`] in a row drawn left to right: a pixel inside one
+    /// font column has the coverage of the last pixel inside it (`last`).
+    fn coverage_along(&self, x: u32, y: u32, shift: f32, last: &mut (i32, f32)) -> f32 {
+        let inv = 1.0 / self.cell;
+        let fx0 = (x as f32 - self.left) * inv - shift;
+        let column = fx0 as i32;
+        if fx0 < 0.0 || fx0 + inv > (column + 1) as f32 {
+            return self.coverage(x, y, shift);
+        }
+        if last.0 != column {
+            *last = (column, self.coverage(x, y, shift));
+        }
+        last.1
+    }
+
     /// Draws the line over the rows `y0 ..` of a frame `width` pixels wide held
     /// in `rows` (a band), blending in encoded colour.
     pub fn draw(&self, rows: &mut [u32], width: u32, y0: u32) {
@@ -177,10 +192,11 @@ impl<'a> Layout<'a> {
         let (x_lo, x_hi) = clip(self.left, self.left + span_w + self.cell, width);
         let (y_lo, y_hi) = clip(self.top - y0 as f32, self.top - y0 as f32 + (GLYPH_H as f32 + 1.0) * self.cell, height);
         for y in y_lo..y_hi {
+            let (mut last_shadow, mut last_ink) = ((-1, 0.0), (-1, 0.0));
             for x in x_lo..x_hi {
                 let p = &mut rows[(y * width + x) as usize];
-                let shadow = self.coverage(x, y + y0, SHADOW_OFFSET) * SHADOW_ALPHA * self.alpha;
-                let ink = self.coverage(x, y + y0, 0.0) * self.alpha;
+                let shadow = self.coverage_along(x, y + y0, SHADOW_OFFSET, &mut last_shadow) * SHADOW_ALPHA * self.alpha;
+                let ink = self.coverage_along(x, y + y0, 0.0, &mut last_ink) * self.alpha;
                 if shadow > 0.0 || ink > 0.0 {
                     let bg = unpack(*p);
                     let c: [u32; 3] = core::array::from_fn(|k| {
@@ -236,6 +252,22 @@ mod tests {
                 let total: f32 = (0..h).flat_map(|y| (0..w).map(move |x| (x, y))).map(|(x, y)| l.coverage(x, y, 0.0)).sum();
                 let area = ink * cell * cell;
                 assert!((total - area).abs() < 1e-3 * area, "cell {cell} at ({left}, {top}): coverage {total} vs ink area {area}");
+            }
+        }
+    }
+
+    #[test]
+    fn coverage_along_a_row_is_the_coverage() {
+        for cell in [0.7, 1.0, 2.5, 24.7] {
+            let l = Layout { text: "RAYTRO 64K", left: 3.0, top: 1.0, cell, rgb: [255; 3], alpha: 1.0 };
+            for y in (0..(8.0 * cell) as u32 + 2).step_by(1 + cell as usize / 4) {
+                for shift in [0.0, SHADOW_OFFSET] {
+                    let mut last = (-1, 0.0);
+                    for x in 0..(61.0 * cell) as u32 + 4 {
+                        let (along, exact) = (l.coverage_along(x, y, shift, &mut last), l.coverage(x, y, shift));
+                        assert!((along - exact).abs() < 1e-5, "cell {cell}, pixel ({x}, {y}), shift {shift}: {along} against {exact}");
+                    }
+                }
             }
         }
     }
