@@ -351,13 +351,18 @@ impl Block<'_> {
                             for (x0, x1) in xs.into_iter().take(1 + mx.is_some() as usize) {
                                 s.next[n_next] = Rect { x0, y0, x1, y1 };
                                 n_next += 1;
-                                // The child's corners: new ones are edge midpoints or the centre.
-                                for (x, y) in [(x0, y0), (x1, y0), (x0, y1), (x1, y1)] {
-                                    if !mean.iter().flatten().any(|&(at, _)| at == (x, y)) {
-                                        s.want(x as usize, y as usize, &mut n_todo);
-                                    }
-                                }
                             }
+                        }
+                        // The children's new corners: the edge midpoints
+                        // (same order as `mean`) and the centre.
+                        let mids = [mx.map(|x| (x, r.y0)), my.map(|y| (r.x0, y)), my.map(|y| (r.x1, y)), mx.map(|x| (x, r.y1))];
+                        for (at, m) in mids.into_iter().zip(&mean) {
+                            if let (Some((x, y)), None) = (at, m) {
+                                s.want(x as usize, y as usize, &mut n_todo);
+                            }
+                        }
+                        if let (Some(x), Some(y)) = (mx, my) {
+                            s.want(x as usize, y as usize, &mut n_todo);
                         }
                         for ((x, y), rgb) in mean.into_iter().flatten() {
                             self.put(x as usize, y as usize, rgb);
