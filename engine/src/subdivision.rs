@@ -46,8 +46,9 @@ pub enum Rule {
     /// shadows of opaque objects and texture cells at every hit) must agree
     /// even when the colours are equal, down to single pixels; soft ones
     /// (terminators, highlights and nearness to them, faint shadows cast
-    /// through glass only, at every hit) down to [`SOFT_SPAN`]. Where only the primary hit's texture cell differs, the
-    /// texture is evaluated per pixel instead of splitting (thesis ch. 4
+    /// through glass only, at every hit) down to [`SOFT_SPAN`]. Where only
+    /// the primary hit's texture cell differs, the texture is evaluated per
+    /// pixel instead of splitting (thesis ch. 4
     /// names texture detail and small highlights between corners as what its
     /// rule loses).
     Improved,
@@ -333,15 +334,16 @@ impl Block<'_> {
                     Fill::Split => {
                         let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
                         let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
+                        // The children's new corners: the edge midpoints
+                        // (top, left, right, bottom) and the centre.
+                        let mids = [mx.map(|x| (x, r.y0)), my.map(|y| (r.x0, y)), my.map(|y| (r.x1, y)), mx.map(|x| (x, r.y1))];
                         // Into single pixels: each edge midpoint between
                         // agreeing corners is their mean, not traced.
                         let mut mean = [None; 4];
                         if w <= 2 && h <= 2 {
-                            let (cx, cy) = (r.x0 + 1, r.y0 + 1);
-                            let edges = [(w, (cx, r.y0), 0, 1), (h, (r.x0, cy), 0, 2), (h, (r.x1, cy), 1, 3), (w, (cx, r.y1), 2, 3)];
-                            for (m, (len, at, a, b)) in mean.iter_mut().zip(edges) {
-                                if len == 2 && edge_agrees(self.settings.rule, c[a], c[b]) {
-                                    *m = Some((at, mean_rgb(c[a].rgb, c[b].rgb)));
+                            for (m, (a, b)) in mean.iter_mut().zip([(0, 1), (0, 2), (1, 3), (2, 3)]) {
+                                if edge_agrees(self.settings.rule, c[a], c[b]) {
+                                    *m = Some(mean_rgb(c[a].rgb, c[b].rgb));
                                 }
                             }
                         }
@@ -353,19 +355,15 @@ impl Block<'_> {
                                 n_next += 1;
                             }
                         }
-                        // The children's new corners: the edge midpoints
-                        // (same order as `mean`) and the centre.
-                        let mids = [mx.map(|x| (x, r.y0)), my.map(|y| (r.x0, y)), my.map(|y| (r.x1, y)), mx.map(|x| (x, r.y1))];
-                        for (at, m) in mids.into_iter().zip(&mean) {
-                            if let (Some((x, y)), None) = (at, m) {
-                                s.want(x as usize, y as usize, &mut n_todo);
+                        for (at, mean) in mids.into_iter().zip(mean) {
+                            match (at, mean) {
+                                (Some((x, y)), Some(rgb)) => self.put(x as usize, y as usize, rgb),
+                                (Some((x, y)), None) => s.want(x as usize, y as usize, &mut n_todo),
+                                (None, _) => {}
                             }
                         }
                         if let (Some(x), Some(y)) = (mx, my) {
                             s.want(x as usize, y as usize, &mut n_todo);
-                        }
-                        for ((x, y), rgb) in mean.into_iter().flatten() {
-                            self.put(x as usize, y as usize, rgb);
                         }
                     }
                 }

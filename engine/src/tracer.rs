@@ -641,8 +641,8 @@ impl Tracer {
         // Per light, for the signatures: the thesis light state (2 bits), and
         // for the improved rule the hard feature (opaque shadow) apart from
         // the soft ones (facing the light, highlight, near one, shadow through
-        // glass), 1 bit each. The
-        // bits are summed as exact small integers in float lanes.
+        // glass), 1 bit each. The bits are summed as exact small integers in
+        // float lanes.
         let mut states = zero;
         let mut occluded = zero;
         let mut soft = zero;
