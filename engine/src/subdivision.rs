@@ -369,7 +369,8 @@ impl Block<'_> {
                 }
             }
             self.trace(s, n_todo, stats);
-            core::mem::swap(&mut s.rects, &mut s.next);
+            // Only the squares queued: swapping the whole arrays would move 34 KB.
+            s.rects[..n_next].copy_from_slice(&s.next[..n_next]);
             n_rects = n_next;
         }
         // Traced points always show their own colour, over any fill.
