@@ -1,12 +1,13 @@
 //! Frames on all cores: the engine renders bands, rayon hands them to threads,
-//! each thread keeps its own scratch. Also the up-scaling used by dynamic
-//! resolution. Output does not depend on the number of threads: every band
+//! each thread keeps its own scratch. Also the parallel up-scaling used by
+//! dynamic resolution. Output does not depend on the number of threads: every band
 //! is a pure function of the frame and its index.
 
 use raytro_engine::frame::Frame;
 use raytro_engine::subdivision::{Scratch, Settings};
 use raytro_engine::timeline::Timeline;
 use raytro_engine::tracer::Stats;
+use raytro_engine::upscale::Upscale;
 use rayon::prelude::*;
 use std::cell::RefCell;
 
@@ -54,101 +55,45 @@ pub fn render_at(timeline: &Timeline, t: f32, width: u32, height: u32, settings:
     (image, stats)
 }
 
-/// Bilinear up-scaling of a `sw × sh` image to fill a `dw × dh` one, pixel
-/// centres aligned, rows in parallel; the per-column and per-row source
-/// positions are computed once per pair of sizes.
-#[derive(Default)]
-pub struct Upscaler {
-    sizes: (u32, u32, u32, u32),
-    /// For each destination column (row): the first source column (row) and
-    /// the weight of the next one, 0 to 256.
-    columns: Vec<(u32, u32)>,
-    rows: Vec<(u32, u32)>,
-}
-
-impl Upscaler {
-    pub fn scale(&mut self, src: &[u32], sw: u32, sh: u32, dst: &mut [u32], dw: u32, dh: u32) {
-        debug_assert_eq!((src.len(), dst.len()), ((sw * sh) as usize, (dw * dh) as usize));
-        if sw == dw && sh == dh {
-            dst.copy_from_slice(src);
-            return;
-        }
-        if sw == 0 || sh == 0 || dw == 0 || dh == 0 {
-            dst.fill(0);
-            return;
-        }
-        if self.sizes != (sw, sh, dw, dh) {
-            self.sizes = (sw, sh, dw, dh);
-            self.columns = positions(sw, dw);
-            self.rows = positions(sh, dh);
-        }
-        let (columns, rows) = (&self.columns, &self.rows);
-        let sw = sw as usize;
-        dst.par_chunks_mut(dw as usize).zip(rows.par_iter()).for_each(|(row, &(y0, fy))| {
-            ROW.with(|blend| {
-                // Blend the two source rows once, then sample across: sw + dw
-                // lerps per row instead of 3·dw. One spare pixel for x0 + 1.
-                let mut blend = blend.borrow_mut();
-                blend.resize(sw + 1, 0);
-                let r0 = &src[y0 as usize * sw..][..sw];
-                let r1 = &src[(y0 as usize + (fy > 0) as usize) * sw..][..sw];
-                for ((b, &a), &c) in blend.iter_mut().zip(r0).zip(r1) {
-                    *b = lerp(a, c, fy);
-                }
-                blend[sw] = blend[sw - 1];
-                for (p, &(x0, fx)) in row.iter_mut().zip(columns) {
-                    let x0 = x0 as usize;
-                    *p = lerp(blend[x0], blend[x0 + 1], fx);
-                }
-            })
-        });
+/// Up-scales a `sw × sh` image to fill a `dw × dh` one with the engine's
+/// [`Upscale`], rows in parallel.
+pub fn upscale(src: &[u32], sw: u32, sh: u32, dst: &mut [u32], dw: u32, dh: u32) {
+    debug_assert_eq!((src.len(), dst.len()), ((sw * sh) as usize, (dw * dh) as usize));
+    if sw == dw && sh == dh {
+        dst.copy_from_slice(src);
+        return;
     }
-}
-
-/// Source position of each of `to` destination pixels along an axis of
-/// `from` source pixels, centres aligned: index and weight of the next.
-fn positions(from: u32, to: u32) -> Vec<(u32, u32)> {
-    (0..to)
-        .map(|d| {
-            let s = ((d as f64 + 0.5) * from as f64 / to as f64 - 0.5).clamp(0.0, (from - 1) as f64);
-            let i = s.floor() as u32;
-            let f = ((s - i as f64) * 256.0).round() as u32;
-            if f >= 256 { (i + 1, 0) } else { (i, f) }
+    if sw == 0 || sh == 0 || dw == 0 || dh == 0 {
+        dst.fill(0);
+        return;
+    }
+    let up = Upscale::new(sw, sh, dw, dh);
+    dst.par_chunks_mut((UPSCALE_ROWS * dw) as usize).enumerate().for_each(|(i, rows)| {
+        ROW.with(|blend| {
+            let mut blend = blend.borrow_mut();
+            blend.resize(sw as usize + 1, 0);
+            up.rows(src, i as u32 * UPSCALE_ROWS, rows, &mut blend);
         })
-        .collect()
+    });
 }
 
-/// `a + (b - a)·f/256` on the three channels, red and blue in one multiply.
-#[inline(always)]
-fn lerp(a: u32, b: u32, f: u32) -> u32 {
-    let g = 256 - f;
-    let rb = ((a & 0xff00ff) * g + (b & 0xff00ff) * f) >> 8 & 0xff00ff;
-    let green = ((a & 0x00ff00) * g + (b & 0x00ff00) * f) >> 8 & 0x00ff00;
-    rb | green
-}
+/// Destination rows up-scaled per task.
+const UPSCALE_ROWS: u32 = 8;
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
-    fn scale_same_size_copies_and_upscale_keeps_flat_colour() {
-        let src = vec![0x123456; 4 * 3];
-        let mut dst = vec![0; 4 * 3];
-        Upscaler::default().scale(&src, 4, 3, &mut dst, 4, 3);
-        assert_eq!(dst, src);
-        let mut big = vec![0; 9 * 7];
-        Upscaler::default().scale(&src, 4, 3, &mut big, 9, 7);
-        assert!(big.iter().all(|&p| p == 0x123456));
-    }
-
-    #[test]
-    fn upscale_interpolates_between_pixels() {
-        let src = [0x000000, 0xfefefe];
-        let mut dst = [0; 4];
-        Upscaler::default().scale(&src, 2, 1, &mut dst, 4, 1);
-        let g: Vec<u32> = dst.iter().map(|p| p & 0xff).collect();
-        assert!(g.windows(2).all(|w| w[0] <= w[1]), "monotonic: {g:?}");
-        assert_eq!((g[0], g[3]), (0, 0xfe), "ends keep the end pixels: {g:?}");
+    fn parallel_upscale_equals_the_engine_rows() {
+        let src: Vec<u32> = (0..37 * 21).map(|i| (i * 0x071325) & 0xffffff).collect();
+        let mut dst = vec![0; 100 * 57];
+        upscale(&src, 37, 21, &mut dst, 100, 57);
+        let mut whole = vec![0; 100 * 57];
+        Upscale::new(37, 21, 100, 57).rows(&src, 0, &mut whole, &mut [0; 38]);
+        assert_eq!(dst, whole);
+        let mut same = vec![0; 37 * 21];
+        upscale(&src, 37, 21, &mut same, 37, 21);
+        assert_eq!(same, src);
     }
 }

@@ -14,6 +14,7 @@ pub mod color;
 pub mod fixed;
 pub mod font;
 pub mod frame;
+pub mod governor;
 pub mod reference;
 pub mod scene;
 pub mod shapes;
@@ -21,6 +22,7 @@ pub mod simd;
 pub mod subdivision;
 pub mod timeline;
 pub mod tracer;
+pub mod upscale;
 pub mod vec;
 
 #[cfg(test)]
