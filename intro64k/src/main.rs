@@ -17,6 +17,7 @@ use args::Mode;
 use core::ffi::{c_char, c_int, CStr};
 use core::mem::MaybeUninit;
 use raytro_engine::frame::{Frame, MAX_SIDE};
+use raytro_engine::governor::{internal_size, Governor};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
 use sys::Mem;
@@ -28,6 +29,8 @@ const INTRO: &str = include_str!("../../assets/intro.timeline");
 /// Window size at start, as the player's.
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 720;
+/// Frames a second the governor aims for and the most shown, as the player's.
+const RATE: f32 = 60.0;
 
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
@@ -96,10 +99,16 @@ fn write_frame(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings
 
 /// Plays in a window from `start` on the clock until the end, or shows the
 /// moment `hold` (rendered again when the size changes) until the user quits.
+/// As in the player, the governor lowers the internal resolution when frames
+/// are too slow for the window, and frames are paced at the most [`RATE`] a
+/// second; a held frame is at full resolution.
 fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start: f32, hold: Option<f32>) -> ! {
     let mut window = x11::Window::open(WIDTH, HEIGHT).unwrap_or_else(|m| sys::fail(1, &m));
     let end = timeline.duration();
     let clock = sys::now();
+    let mut governor = if hold.is_some() { Governor::fixed(1.0) } else { Governor::auto(RATE) };
+    // The frame at internal resolution, grown to the largest seen.
+    let mut inner = Mem::new(0, || 0u32).unwrap_or_else(|| sys::out_of_memory());
     // Size of the frame on show, if any.
     let mut shown = None;
     loop {
@@ -118,15 +127,31 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         if hold.is_some() && shown == Some(window.size()) {
             continue;
         }
-        let t = hold.unwrap_or_else(|| start + (sys::now() - clock) as f32);
+        let began = sys::now();
+        let t = hold.unwrap_or_else(|| start + (began - clock) as f32);
         if hold.is_none() && t >= end {
             sys::exit(0);
         }
         let (width, height) = window.size();
         let (width, height) = (width.min(MAX_SIDE), height.min(MAX_SIDE));
+        let (iw, ih) = internal_size(width, height, governor.scale());
+        let len = (iw * ih) as usize;
+        if inner.len() < len {
+            inner = Mem::new(len, || 0u32).unwrap_or_else(|| sys::out_of_memory());
+        }
         let pixels = window.canvas(width, height).unwrap_or_else(|m| sys::fail(1, &m));
-        render(timeline, pool, settings, t, width, height, pixels);
+        // At full resolution the frame goes straight to the window.
+        let full = (iw, ih) == (width, height);
+        let target = if full { &mut *pixels } else { &mut inner[..len] };
+        render(timeline, pool, settings, t, iw, ih, target);
+        governor.observe((sys::now() - began) as f32);
+        if !full {
+            pool.upscale(&inner[..len], iw, ih, pixels, width, height);
+        }
         window.present();
         shown = Some(window.size());
+        if hold.is_none() {
+            sys::sleep_until(began + 1.0 / RATE as f64);
+        }
     }
 }

@@ -17,6 +17,7 @@ pub const IPC_PRIVATE: c_int = 0;
 pub const IPC_CREAT: c_int = 0o1000;
 pub const IPC_RMID: c_int = 0;
 const CLOCK_MONOTONIC: c_int = 1;
+const TIMER_ABSTIME: c_int = 1;
 const SC_NPROCESSORS_ONLN: c_int = 84;
 const SYS_FUTEX: c_long = 202;
 const FUTEX_WAIT_PRIVATE: c_int = 128;
@@ -33,6 +34,7 @@ unsafe extern "C" {
     pub fn getenv(name: *const c_char) -> *const c_char;
     fn sysconf(name: c_int) -> c_long;
     fn clock_gettime(clock: c_int, ts: *mut Timespec) -> c_int;
+    fn clock_nanosleep(clock: c_int, flags: c_int, at: *const Timespec, left: *mut Timespec) -> c_int;
     fn syscall(n: c_long, ...) -> c_long;
     pub fn pthread_create(
         thread: *mut c_ulong,
@@ -111,6 +113,14 @@ pub fn now() -> f64 {
     // SAFETY: `ts` is a valid timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { clock_gettime(CLOCK_MONOTONIC, &mut ts) };
     ts.sec as f64 + ts.nsec as f64 * 1e-9
+}
+
+/// Sleeps until `at` on the clock of [`now`]; returns at once if it is past.
+pub fn sleep_until(at: f64) {
+    let ts = Timespec { sec: at as i64, nsec: ((at - (at as i64) as f64) * 1e9) as i64 };
+    // SAFETY: `ts` is a valid timespec; a signal may end the sleep early,
+    // which only shows the next frame sooner.
+    unsafe { clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, null_mut()) };
 }
 
 /// Number of online CPUs, at least 1.

@@ -1,5 +1,6 @@
 //! Frames on every core: one pthread per extra CPU, started once, plus the
-//! calling thread. A frame is one round: the caller publishes the job, wakes
+//! calling thread. A frame is one round (and one more to up-scale it when it
+//! was rendered below the window's size): the caller publishes the job, wakes
 //! the workers, and every thread takes bands from a shared counter until none
 //! is left. Each thread keeps its own scratch; the output does not depend on
 //! which thread renders which band. Threads sleep on futexes between rounds.
@@ -7,17 +8,26 @@
 use crate::sys::{self, futex_wait, futex_wake, Mem};
 use core::ffi::c_void;
 use core::sync::atomic::{AtomicPtr, AtomicU32, Ordering::*};
-use raytro_engine::frame::Frame;
+use raytro_engine::frame::{Frame, MAX_SIDE};
 use raytro_engine::subdivision::{Scratch, Settings};
+use raytro_engine::upscale::Upscale;
 
-/// What a round renders; lives on the caller's stack for the round.
+/// What a round does; lives on the caller's stack for the round.
 struct Job {
-    frame: *const Frame<'static>,
-    settings: Settings,
+    work: Work,
     out: *mut u32,
     width: usize,
     height: u32,
 }
+
+enum Work {
+    Render(*const Frame<'static>, Settings),
+    /// Up-scales the source image (its pixels and length) into `out`.
+    Upscale(Upscale, *const u32, usize),
+}
+
+/// Destination rows per band of an up-scaling round.
+const UPSCALE_ROWS: u32 = 8;
 
 /// The job of the current round.
 static JOB: AtomicPtr<Job> = AtomicPtr::new(core::ptr::null_mut());
@@ -58,13 +68,17 @@ impl Pool {
     /// every thread of the pool; returns when every band is done.
     pub fn render(&mut self, frame: &Frame<'static>, settings: &Settings, out: &mut [u32]) {
         debug_assert_eq!(out.len(), (frame.width() * frame.height()) as usize);
-        let job = Job {
-            frame,
-            settings: *settings,
-            out: out.as_mut_ptr(),
-            width: frame.width() as usize,
-            height: frame.height(),
-        };
+        self.run(Job { work: Work::Render(frame, *settings), out: out.as_mut_ptr(), width: frame.width() as usize, height: frame.height() });
+    }
+
+    /// Up-scales `src` (`sw × sh`) to fill `out` (`dw × dh`) on every thread.
+    pub fn upscale(&mut self, src: &[u32], sw: u32, sh: u32, out: &mut [u32], dw: u32, dh: u32) {
+        debug_assert!(src.len() == (sw * sh) as usize && out.len() == (dw * dh) as usize);
+        let work = Work::Upscale(Upscale::new(sw, sh, dw, dh), src.as_ptr(), src.len());
+        self.run(Job { work, out: out.as_mut_ptr(), width: dw as usize, height: dh });
+    }
+
+    fn run(&mut self, job: Job) {
         JOB.store(&job as *const Job as *mut Job, Relaxed);
         NEXT_BAND.store(0, Relaxed);
         BUSY.store(self.workers, Relaxed);
@@ -106,10 +120,14 @@ extern "C" fn worker(scratch: *mut c_void) -> *mut c_void {
     }
 }
 
-/// Takes bands from the shared counter and renders them until none is left.
+/// Takes bands from the shared counter and renders (or up-scales) them
+/// until none is left.
 fn render_bands(job: &Job, scratch: &mut Scratch) {
-    let band_height = job.settings.band_height();
-    let bands = job.settings.bands(job.height);
+    let band_height = match &job.work {
+        Work::Render(_, settings) => settings.band_height(),
+        Work::Upscale(..) => UPSCALE_ROWS,
+    };
+    let bands = job.height.div_ceil(band_height);
     loop {
         let band = NEXT_BAND.fetch_add(1, Relaxed);
         if band >= bands {
@@ -120,7 +138,16 @@ fn render_bands(job: &Job, scratch: &mut Scratch) {
         // SAFETY: bands are disjoint row ranges inside the caller's `out`,
         // and each band index is handed out once per round.
         let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(y as usize * job.width), rows * job.width) };
-        // SAFETY: the frame outlives the round (see `Pool::render`).
-        unsafe { &*job.frame }.render_band(&job.settings, band, out, scratch);
+        match job.work {
+            // SAFETY: the frame outlives the round (see `Pool::render`).
+            Work::Render(frame, settings) => {
+                unsafe { &*frame }.render_band(&settings, band, out, scratch);
+            }
+            Work::Upscale(up, src, len) => {
+                let mut blend = [0u32; MAX_SIDE as usize + 1];
+                // SAFETY: the source outlives the round and nothing writes it.
+                up.rows(unsafe { core::slice::from_raw_parts(src, len) }, y, out, &mut blend);
+            }
+        }
     }
 }
