@@ -76,7 +76,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// ꟻLIP mean error of `image` against `reference` (NVIDIA's perceptual metric).
-fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
+pub fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
     let a = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(reference));
     let b = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(image));
     let error = nv_flip::flip(a, b, nv_flip::DEFAULT_PIXELS_PER_DEGREE);

@@ -15,6 +15,7 @@ USAGE:
     raytro render [OPTIONS] --out PATH    render frames to PNG files, headless
     raytro scene [--time T]               print the scene at T as JSON
     raytro bench [--quick] [--out DIR]    measure speed against error (docs/bench/)
+    raytro bench --shown [OPTIONS]        measure the frames a viewer is shown
 
 PLAYER OPTIONS:
     --fullscreen        start in borderless fullscreen
@@ -44,6 +45,15 @@ RENDER OPTIONS:
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta
     --timeline FILE, --threads N   as for the player
+
+BENCH --shown OPTIONS (the intro replayed in real time as the player plays it):
+    --size WxH          window size [default: 1920x1080 and 1280x720]
+    --rate HZ           refresh rate [default: 60]
+    --scale S           auto (the player's governor) or a fixed factor
+                        [default: both auto and 1 with square 8]
+    --square N          adaptive square size [default: 8]
+    --quick             five spans of 3 s instead of the whole intro
+    --out DIR           where the table, CSV and chart go [default: target/bench-shown]
 
 SCENE OPTIONS:
     --time T [default: 0], --timeline FILE
@@ -111,6 +121,13 @@ pub struct Scene {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bench {
     pub quick: bool,
+    /// `--shown`: the frames a viewer is shown, at `sizes` and `rate`, with
+    /// the player's governor or a fixed `scale`, and `square`.
+    pub shown: bool,
+    pub size: Option<(u32, u32)>,
+    pub rate: Option<f32>,
+    pub scale: Option<Scale>,
+    pub square: Option<u32>,
     /// Where the report goes; by default `docs/bench` (quick: `target/bench-quick`).
     pub out: Option<PathBuf>,
     pub threads: Option<usize>,
@@ -266,7 +283,7 @@ fn parse_scene(p: &mut Parser) -> Result<Command, String> {
 }
 
 fn parse_bench(p: &mut Parser) -> Result<Command, String> {
-    let mut b = Bench { quick: false, out: None, threads: None };
+    let mut b = Bench { quick: false, shown: false, size: None, rate: None, scale: None, square: None, out: None, threads: None };
     let mut timeline = None;
     while let Some(arg) = next_option(p)? {
         if common(&arg, p, &mut timeline, &mut b.threads)? {
@@ -279,8 +296,17 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
             "-h" | "--help" => return Ok(Command::Help),
             "--quick" => b.quick = true,
             "--out" => b.out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
+            "--shown" => b.shown = true,
+            "--size" => b.size = Some(size(p)?),
+            "--rate" => b.rate = Some(positive(p, "--rate", 1000.0)?),
+            "--scale" => b.scale = Some(scale(p)?),
+            "--square" => b.square = Some(count(p, "--square", 1, MAX_SQUARE)?),
             other => return Err(unexpected(other)),
         }
+    }
+    let shown_only = [(b.size.is_some(), "--size"), (b.rate.is_some(), "--rate"), (b.scale.is_some(), "--scale"), (b.square.is_some(), "--square")];
+    if let Some((_, flag)) = shown_only.iter().find(|(given, _)| *given && !b.shown) {
+        return Err(format!("{flag} goes with `bench --shown`"));
     }
     Ok(Command::Bench(b))
 }
@@ -389,6 +415,17 @@ mod tests {
     }
 
     #[test]
+    fn bench_shown_flags() {
+        let Command::Bench(b) = run(&["bench", "--shown", "--size", "640x360", "--rate", "30", "--scale", "1", "--square", "16", "--quick"]).unwrap() else {
+            panic!("not bench")
+        };
+        assert!(b.shown && b.quick);
+        assert_eq!((b.size, b.rate, b.scale, b.square), (Some((640, 360)), Some(30.0), Some(Scale::Fixed(1.0)), Some(16)));
+        let Command::Bench(b) = run(&["bench", "--shown"]).unwrap() else { panic!("not bench") };
+        assert_eq!((b.size, b.rate, b.scale, b.square), (None, None, None, None));
+    }
+
+    #[test]
     fn bad_input_is_one_clear_line() {
         for (args, needle) in [
             (&["--bogus"][..], "unknown option `--bogus`"),
@@ -404,6 +441,10 @@ mod tests {
             (&["render", "--out", "d", "--from", "3", "--to", "2"], "before"),
             (&["render", "--out", "x.png", "--points", "--reference"], "--reference traces every pixel"),
             (&["frobnicate"], "unknown command"),
+            (&["bench", "--rate", "60"], "goes with `bench --shown`"),
+            (&["bench", "--shown", "--rate", "0"], "above 0"),
+            (&["bench", "--shown", "--size", "0x5"], "at least 1"),
+            (&["bench", "--shown", "--scale", "3"], "--scale"),
             (&["--size"], "needs a value"),
         ] {
             let e = run(args).unwrap_err();

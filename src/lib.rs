@@ -9,5 +9,6 @@ pub mod intro;
 pub mod player;
 pub mod render;
 pub mod scene_json;
+pub mod shown;
 
 pub use raytro_engine as engine;

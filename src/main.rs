@@ -6,7 +6,7 @@ use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
 use raytro::engine::subdivision::Settings;
 use raytro::engine::timeline::Timeline;
-use raytro::{bench, image, intro, player, render, scene_json};
+use raytro::{bench, image, intro, player, render, scene_json, shown};
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -72,6 +72,18 @@ fn run() -> Result<(), Failure> {
             check_time(&timeline, s.time, "--time")?;
             let json = serde_json::to_string_pretty(&scene_json::scene_at(&timeline, s.time)).expect("JSON of plain values");
             print_out(&json)
+        }
+        Command::Bench(b) if b.shown => {
+            let out = b.out.unwrap_or_else(|| if b.quick { "target/bench-shown-quick" } else { "target/bench-shown" }.into());
+            let square = b.square.unwrap_or(raytro::engine::subdivision::DEFAULT_SQUARE);
+            let configs = match b.scale {
+                Some(cli::Scale::Auto) => vec![shown::Config { mode: shown::Mode::Governed, square }],
+                Some(cli::Scale::Fixed(s)) => vec![shown::Config { mode: shown::Mode::Fixed(s), square }],
+                None if b.square.is_some() => vec![shown::Config { mode: shown::Mode::Governed, square }],
+                None => vec![shown::Config { mode: shown::Mode::Governed, square }, shown::Config { mode: shown::Mode::Fixed(1.0), square }],
+            };
+            let sizes = b.size.map_or(shown::SIZES.to_vec(), |s| vec![s]);
+            shown::run(&shown::Options { quick: b.quick, sizes, rate: b.rate.unwrap_or(60.0), configs, out }).map_err(Failure::Runtime)
         }
         Command::Bench(b) => {
             let default = if b.quick { "target/bench-quick" } else { "docs/bench" };

@@ -14,7 +14,7 @@ use std::cell::RefCell;
 thread_local! {
     /// Scratch of this thread, allocated on its first band and reused.
     static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch::new()));
-    /// A blended source row of the up-scaler, grown to the widest source seen.
+    /// The up-scaler's scratch, grown to the widest rows seen.
     static ROW: RefCell<Vec<u32>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -71,14 +71,14 @@ pub fn upscale(src: &[u32], sw: u32, sh: u32, dst: &mut [u32], dw: u32, dh: u32)
     dst.par_chunks_mut((UPSCALE_ROWS * dw) as usize).enumerate().for_each(|(i, rows)| {
         ROW.with(|blend| {
             let mut blend = blend.borrow_mut();
-            blend.resize(sw as usize + 1, 0);
+            blend.resize(Upscale::scratch(sw, dw), 0);
             up.rows(src, i as u32 * UPSCALE_ROWS, rows, &mut blend);
         })
     });
 }
 
 /// Destination rows up-scaled per task.
-const UPSCALE_ROWS: u32 = 8;
+const UPSCALE_ROWS: u32 = 16;
 
 #[cfg(test)]
 mod tests {
@@ -90,7 +90,7 @@ mod tests {
         let mut dst = vec![0; 100 * 57];
         upscale(&src, 37, 21, &mut dst, 100, 57);
         let mut whole = vec![0; 100 * 57];
-        Upscale::new(37, 21, 100, 57).rows(&src, 0, &mut whole, &mut [0; 38]);
+        Upscale::new(37, 21, 100, 57).rows(&src, 0, &mut whole, &mut [0; Upscale::scratch(37, 100)]);
         assert_eq!(dst, whole);
         let mut same = vec![0; 37 * 21];
         upscale(&src, 37, 21, &mut same, 37, 21);

@@ -32,16 +32,28 @@ impl Upscale {
         Upscale { sw, sh, dw, dh, step_x: step(sw, dw), step_y: step(sh, dh) }
     }
 
+    /// Scratch [`Upscale::rows`] needs for a `sw`-pixel source row and a
+    /// `dw`-pixel destination row.
+    pub const fn scratch(sw: u32, dw: u32) -> usize {
+        sw as usize + 1 + dw as usize
+    }
+
     /// Writes destination rows from `y0` on into `out` (whole rows) from the
-    /// source image `src`; `blend` is scratch of at least `sw + 1` pixels.
-    pub fn rows(&self, src: &[u32], y0: u32, out: &mut [u32], blend: &mut [u32]) {
+    /// source image `src`; `scratch` holds at least [`Upscale::scratch`].
+    pub fn rows(&self, src: &[u32], y0: u32, out: &mut [u32], scratch: &mut [u32]) {
         let (sw, dw) = (self.sw as usize, self.dw as usize);
-        debug_assert!(src.len() == sw * self.sh as usize && out.len() % dw == 0 && blend.len() > sw);
+        debug_assert!(src.len() == sw * self.sh as usize && out.len() % dw == 0 && scratch.len() >= Self::scratch(self.sw, self.dw));
         if (self.sw, self.sh) == (self.dw, self.dh) {
             out.copy_from_slice(&src[y0 as usize * dw..][..out.len()]);
             return;
         }
-        let blend = &mut blend[..sw + 1];
+        let (blend, columns) = scratch.split_at_mut(sw + 1);
+        // Each destination column's source column and weight, packed, once
+        // for all rows.
+        for (x, c) in columns[..dw].iter_mut().enumerate() {
+            let (x0, fx) = position(x as u32, self.sw, self.step_x);
+            *c = (x0 as u32) << 8 | fx;
+        }
         for (y, row) in (y0..).zip(out.chunks_exact_mut(dw)) {
             debug_assert!(y < self.dh);
             // Blend the two source rows once, then sample across: sw + dw
@@ -53,9 +65,9 @@ impl Upscale {
                 *b = lerp(a, c, fy);
             }
             blend[sw] = blend[sw - 1];
-            for (x, p) in row.iter_mut().enumerate() {
-                let (x0, fx) = position(x as u32, self.sw, self.step_x);
-                *p = lerp(blend[x0], blend[x0 + 1], fx);
+            for (p, &c) in row.iter_mut().zip(&columns[..dw]) {
+                let x0 = (c >> 8) as usize;
+                *p = lerp(blend[x0], blend[x0 + 1], c & 0xff);
             }
         }
     }
@@ -76,8 +88,8 @@ mod tests {
 
     fn scale(src: &[u32], sw: u32, sh: u32, dw: u32, dh: u32) -> Vec<u32> {
         let mut out = vec![0; (dw * dh) as usize];
-        let mut blend = vec![0; sw as usize + 1];
-        Upscale::new(sw, sh, dw, dh).rows(src, 0, &mut out, &mut blend);
+        let mut scratch = vec![0; Upscale::scratch(sw, dw)];
+        Upscale::new(sw, sh, dw, dh).rows(src, 0, &mut out, &mut scratch);
         out
     }
 
@@ -129,9 +141,9 @@ mod tests {
         let whole = scale(&src, 7, 5, 20, 13);
         let up = Upscale::new(7, 5, 20, 13);
         let mut pieces = vec![0; 20 * 13];
-        let mut blend = [0; 8];
+        let mut scratch = [0; Upscale::scratch(7, 20)];
         for (band, rows) in pieces.chunks_mut(20 * 4).enumerate() {
-            up.rows(&src, band as u32 * 4, rows, &mut blend);
+            up.rows(&src, band as u32 * 4, rows, &mut scratch);
         }
         assert_eq!(pieces, whole);
     }

@@ -27,7 +27,7 @@ enum Work {
 }
 
 /// Destination rows per band of an up-scaling round.
-const UPSCALE_ROWS: u32 = 8;
+const UPSCALE_ROWS: u32 = 16;
 
 /// The job of the current round.
 static JOB: AtomicPtr<Job> = AtomicPtr::new(core::ptr::null_mut());
@@ -144,9 +144,9 @@ fn render_bands(job: &Job, scratch: &mut Scratch) {
                 unsafe { &*frame }.render_band(&settings, band, out, scratch);
             }
             Work::Upscale(up, src, len) => {
-                let mut blend = [0u32; MAX_SIDE as usize + 1];
+                let mut scratch = [0u32; Upscale::scratch(MAX_SIDE, MAX_SIDE)];
                 // SAFETY: the source outlives the round and nothing writes it.
-                up.rows(unsafe { core::slice::from_raw_parts(src, len) }, y, out, &mut blend);
+                up.rows(unsafe { core::slice::from_raw_parts(src, len) }, y, out, &mut scratch);
             }
         }
     }
