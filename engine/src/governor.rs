@@ -19,7 +19,7 @@ const LOWER_FIT: f32 = 0.85;
 /// Renders measured at a level before it is lowered, unless far over budget.
 const LOWER_AFTER: u32 = 3;
 /// Renders measured at a level before it is raised.
-const RAISE_AFTER: u32 = 20;
+const RAISE_AFTER: u32 = 10;
 /// Largest share of a full-resolution render that the model takes as fixed.
 const MAX_FIXED: f32 = 0.8;
 
@@ -101,9 +101,13 @@ impl Auto {
         let budget = self.budget;
         let next = if self.smoothed > budget && self.level > MIN_LEVEL && (self.samples >= LOWER_AFTER || self.smoothed > 2.0 * budget) {
             (MIN_LEVEL..self.level).rev().find(|&l| self.predict(self.smoothed, l) <= LOWER_FIT * budget).unwrap_or(MIN_LEVEL)
-        } else if self.samples >= RAISE_AFTER && self.level < LEVELS && self.predict(self.slow, self.level + 1) <= RAISE_FIT * budget {
-            // Up on the slow average: a lucky run of fast frames is no reason.
-            self.level + 1
+        } else if let Some(up) = (self.samples >= RAISE_AFTER)
+            .then(|| (self.level + 1..=LEVELS).rev().find(|&l| self.predict(self.slow, l) <= RAISE_FIT * budget))
+            .flatten()
+        {
+            // Up on the slow average (a lucky run of fast frames is no
+            // reason), straight to the highest level predicted to fit.
+            up
         } else {
             return self;
         };
@@ -237,6 +241,18 @@ mod tests {
         let cost = |s: f32| BUDGET * (0.55 + 1.9 * s * s);
         steer(&mut g, 3000, cost);
         assert!(g.scale() >= 0.35 && cost(g.scale()) <= BUDGET, "stuck at {}", g.scale());
+    }
+
+    #[test]
+    fn a_lighter_load_is_followed_within_a_second() {
+        // A heavy shot, then a light one: full resolution again within 60
+        // frames (a second at 60 Hz), not a level every few frames.
+        let mut g = Governor::auto(RATE);
+        steer(&mut g, 300, |s| BUDGET * (0.2 + 4.0 * s * s));
+        assert!(g.scale() <= 0.5, "heavy load, scale {}", g.scale());
+        let seen = steer(&mut g, 60, |s| BUDGET * (0.1 + 0.5 * s * s));
+        assert_eq!(seen.last(), Some(&1.0), "climbed only to {:?}", seen.last());
+        assert!(changes(&seen) <= 3, "{} steps: {seen:?}", changes(&seen));
     }
 
     #[test]
