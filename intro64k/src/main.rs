@@ -36,11 +36,16 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
     unsafe { sys::abort() }
 }
 
+/// The C entry point.
+///
+/// # Safety
+/// `argv` holds `argc` pointers to NUL-terminated strings that live as long
+/// as the process, as the C runtime passes them.
 #[unsafe(no_mangle)]
-pub extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
+pub unsafe extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
     let timeline = timeline();
-    // SAFETY: the C runtime passes `argc` NUL-terminated strings that live
-    // as long as the process.
+    // SAFETY: the caller passes `argc` NUL-terminated strings that live as
+    // long as the process (see above).
     let args = (1..argc.max(1) as usize).map(|i| unsafe { CStr::from_ptr(*argv.add(i)) }.to_bytes());
     let mode = args::parse(args, timeline.duration()).unwrap_or_else(|m| sys::fail(2, &m));
     // The player's settings: the same pixels for the same moment and size.
@@ -57,8 +62,11 @@ pub extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
 fn timeline() -> &'static Timeline {
     static mut TIMELINE: MaybeUninit<Timeline> = MaybeUninit::uninit();
     match Timeline::parse(INTRO) {
-        // SAFETY: written once, before any other thread exists.
-        Ok(t) => unsafe { (*&raw mut TIMELINE).write(t) },
+        Ok(t) => {
+            let slot = &raw mut TIMELINE;
+            // SAFETY: written once, before any other thread exists.
+            unsafe { (*slot).write(t) }
+        }
         Err(e) => {
             let mut digits = [0; 10];
             let line = sys::decimal(e.line, &mut digits);

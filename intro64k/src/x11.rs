@@ -388,6 +388,7 @@ impl Window {
                 }
             }
         };
+        // SAFETY: a canvas's image is live until `release`.
         let data = unsafe { (*c.image).data };
         self.canvas = Some(c);
         // SAFETY: the image data holds `width × height` pixels, owned by the
@@ -492,14 +493,11 @@ impl Window {
     fn release(&mut self, mut c: Canvas) {
         // SAFETY: the canvas's image and segment are live and freed once.
         unsafe {
-            match (&mut c.pixels, &self.shm) {
-                (Pixels::Shared(segment), Some(shm)) => {
-                    (shm.XShmDetach)(self.display, segment.as_mut_ptr());
-                    (self.x.XSync)(self.display, 0);
-                    sys::shmdt((*c.image).data.cast());
-                }
-                // Heap pixels are freed with the canvas, not by Xlib.
-                _ => {}
+            // Heap pixels are freed with the canvas, not by Xlib.
+            if let (Pixels::Shared(segment), Some(shm)) = (&mut c.pixels, &self.shm) {
+                (shm.XShmDetach)(self.display, segment.as_mut_ptr());
+                (self.x.XSync)(self.display, 0);
+                sys::shmdt((*c.image).data.cast());
             }
             (*c.image).data = null_mut();
             ((*c.image).destroy_image)(c.image);

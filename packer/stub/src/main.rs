@@ -53,11 +53,11 @@ unsafe fn syscall(nr: usize, a: usize, b: usize, c: usize, d: usize, e: usize) -
 }
 
 unsafe extern "C" fn start(stack: *const usize) -> ! {
+    let (out, probs) = (&raw mut UNPACKED, &raw mut PROBS);
     // SAFETY: single-threaded; the statics are used only here, and the
     // stack layout is the one the kernel hands every new process.
     unsafe {
-        let out = &mut *(&raw mut UNPACKED);
-        let probs = &mut *(&raw mut PROBS);
+        let (out, probs) = (&mut *out, &mut *probs);
         if lzma::decode(&PACKED, out, probs, PROPS).is_ok() {
             if let Some((start, end)) = BRANCHES {
                 calls::decode(&mut out[start..end]);
