@@ -5,11 +5,11 @@
 //! `docs/bench/`: a Markdown table, a CSV and an SVG chart of time against
 //! error.
 
-use crate::engine::frame::Frame;
 use crate::engine::fixed::List;
+use crate::engine::frame::Frame;
 use crate::engine::scene::Scene;
 use crate::engine::subdivision::{Rule, Settings};
-use crate::engine::timeline::{Moment, Timeline};
+use crate::engine::timeline::{Text, Timeline, MAX_TEXTS};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
 use crate::{image, intro, render};
@@ -59,11 +59,15 @@ const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 
-fn moment<'a>(timeline: &'a Timeline, config: &Config, t: f32) -> Moment<'a> {
+/// The scene and texts of `config` at `t`.
+type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
+
+fn shown_at<'a>(timeline: &'a Timeline, config: &Config, t: f32) -> Shown<'a> {
     if config.thesis {
-        Moment { t: 0.0, shot: None, shot_time: 0.0, scene: Scene::thesis(), texts: List::new() }
+        (Scene::thesis(), List::new())
     } else {
-        timeline.eval(t)
+        let m = timeline.eval(t);
+        (m.scene, m.texts)
     }
 }
 
@@ -85,7 +89,7 @@ fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
 
 /// The figures of one configuration (`settings`, or the per-pixel reference
 /// when None) as its moments are rendered.
-struct Meter {
+struct Tally {
     settings: Option<Settings>,
     times: Vec<f64>,
     stats: Stats,
@@ -97,17 +101,17 @@ struct Meter {
     flip_sum: f64,
 }
 
-impl Meter {
-    fn new(settings: Option<Settings>) -> Meter {
-        Meter { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
+impl Tally {
+    fn new(settings: Option<Settings>) -> Tally {
+        Tally { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
     }
 
-    /// Times one render of moment `m` (from `Frame::new` on) into `buffer`;
-    /// with `measure`, also its error against `reference`.
-    fn render(&mut self, m: &Moment, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
+    /// Times one render of `(scene, texts)` (from `Frame::new` on) into
+    /// `buffer`; with `measure`, also its error against `reference`.
+    fn render(&mut self, (scene, texts): &Shown, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
         let (w, h) = (config.width, config.height);
         let start = Instant::now();
-        let frame = Frame::new(m, w, h);
+        let frame = Frame::new(scene, texts, w, h);
         let s = match self.settings {
             Some(s) => render::render(&frame, &s, buffer),
             None => render::render_reference(&frame, &Settings::default(), buffer),
@@ -189,12 +193,12 @@ pub fn run(options: &Options) -> Result<(), String> {
             (false, true) => 1,
             (false, false) => 3,
         };
-        let mut meters: Vec<Meter> = Vec::new();
+        let mut tallies: Vec<Tally> = Vec::new();
         for &square in squares {
             if square == 1 {
-                meters.push(Meter::new(None));
+                tallies.push(Tally::new(None));
             } else {
-                meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, ..Settings::default() }))));
+                tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
             }
         }
         // Render by render, every configuration in turn: the machine's speed
@@ -203,16 +207,16 @@ pub fn run(options: &Options) -> Result<(), String> {
         let mut reference = vec![0; (config.width * config.height) as usize];
         let mut buffer = reference.clone();
         for &t in &config.times {
-            let m = moment(&timeline, config, t);
-            render::render_reference(&Frame::new(&m, config.width, config.height), &Settings::default(), &mut reference);
+            let m = shown_at(&timeline, config, t);
+            render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
             for repeat in 0..repeats {
-                for meter in &mut meters {
-                    meter.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
+                for tally in &mut tallies {
+                    tally.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
                 }
             }
         }
-        for meter in meters {
-            let row = meter.row(config);
+        for tally in tallies {
+            let row = tally.row(config);
             println!("{}", row_line(&row));
             rows.push(row);
         }

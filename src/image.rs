@@ -1,6 +1,7 @@
 //! Images on disk and their comparison: PNG writing and reading, PSNR and the
 //! other error figures reported against the per-pixel reference.
 
+use raytro_engine::color::{pack, unpack};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
@@ -31,14 +32,14 @@ pub fn read_png(path: &Path) -> Result<(Vec<u32>, u32, u32), String> {
     };
     let pixels = data[..info.buffer_size()]
         .chunks(channels)
-        .map(|c| (c[0] as u32) << 16 | (c[1] as u32) << 8 | c[2] as u32)
+        .map(|c| pack(c[0] as u32, c[1] as u32, c[2] as u32))
         .collect();
     Ok((pixels, info.width, info.height))
 }
 
 /// Interleaved RGB bytes of `0x00RRGGBB` pixels.
 pub fn to_rgb(pixels: &[u32]) -> Vec<u8> {
-    pixels.iter().flat_map(|p| [(p >> 16) as u8, (p >> 8) as u8, *p as u8]).collect()
+    pixels.iter().flat_map(|&p| unpack(p).map(|c| c as u8)).collect()
 }
 
 /// Error of an image against a reference of the same size.

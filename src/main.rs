@@ -104,7 +104,7 @@ fn render_command(r: &cli::Render) -> Result<(), Failure> {
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
         let moment = timeline.eval(t);
-        let frame = Frame::new(&moment, w, h);
+        let frame = Frame::new(&moment.scene, &moment.texts, w, h);
         let mut pixels = vec![0; (w * h) as usize];
         if r.reference {
             render::render_reference(&frame, &settings, &mut pixels);

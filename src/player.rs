@@ -246,7 +246,7 @@ impl<'a> Player<'a> {
         let wanted = Shown { t, width: iw, height: ih, generation: self.generation };
         if self.shown != Some(wanted) {
             let moment = self.timelines.current().eval(t);
-            let frame = Frame::new(&moment, iw, ih);
+            let frame = Frame::new(&moment.scene, &moment.texts, iw, ih);
             let began = Instant::now();
             render::render(&frame, &self.settings, inner);
             let took = began.elapsed();

@@ -30,13 +30,15 @@ pub fn render_reference(frame: &Frame, settings: &Settings, out: &mut [u32]) -> 
     bands(frame, settings, out, |band, rows| frame.render_reference_band(settings, band, rows))
 }
 
+/// Runs `f` on every band of `frame` in parallel: band `i` is the `i`-th
+/// run of [`Bands::stride`](raytro_engine::frame::Bands::stride) pixels.
 fn bands(frame: &Frame, settings: &Settings, out: &mut [u32], f: impl Fn(u32, &mut [u32]) -> Stats + Sync) -> Stats {
     debug_assert_eq!(out.len(), (frame.width() * frame.height()) as usize);
-    let band_len = (settings.band_height() * frame.width()) as usize;
-    if band_len == 0 {
+    let stride = frame.bands(settings).stride();
+    if stride == 0 {
         return Stats::default();
     }
-    out.par_chunks_mut(band_len)
+    out.par_chunks_mut(stride)
         .enumerate()
         .map(|(band, rows)| f(band as u32, rows))
         .reduce(Stats::default, |mut a, b| {
@@ -48,7 +50,7 @@ fn bands(frame: &Frame, settings: &Settings, out: &mut [u32], f: impl Fn(u32, &m
 /// Renders the moment at `t` of `timeline` at `width × height` into a new image.
 pub fn render_at(timeline: &Timeline, t: f32, width: u32, height: u32, settings: &Settings) -> (Vec<u32>, Stats) {
     let moment = timeline.eval(t);
-    let frame = Frame::new(&moment, width, height);
+    let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     let mut image = vec![0; (width * height) as usize];
     let stats = render(&frame, settings, &mut image);
     (image, stats)

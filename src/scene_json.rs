@@ -2,9 +2,8 @@
 //! `docs/scene-json.md`), so other renderers can check ours.
 
 use raytro_engine::glam::Vec3;
-use raytro_engine::scene::{plane_axes, Shape, Texture};
+use raytro_engine::scene::{light_id, plane_axes, Shape, Texture};
 use raytro_engine::timeline::Timeline;
-use raytro_engine::tracer::LIGHT_ID;
 use serde_json::{json, Value};
 
 /// Version of the schema; bumped on any incompatible change.
@@ -63,7 +62,7 @@ pub fn scene_at(timeline: &Timeline, t: f32) -> Value {
         .lights
         .iter()
         .enumerate()
-        .map(|(i, l)| json!({ "id": LIGHT_ID as usize + i, "position": v(l.position), "color": v(l.color), "radius": num(l.radius) }))
+        .map(|(i, l)| json!({ "id": light_id(i), "position": v(l.position), "color": v(l.color), "radius": num(l.radius) }))
         .collect();
     let texts: Vec<Value> = m
         .texts

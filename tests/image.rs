@@ -29,7 +29,7 @@ fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {
 
 fn reference(t: &Timeline, time: f32) -> Vec<u32> {
     let moment = t.eval(time);
-    let frame = Frame::new(&moment, W, H);
+    let frame = Frame::new(&moment.scene, &moment.texts, W, H);
     let mut out = vec![0; (W * H) as usize];
     render::render_reference(&frame, &Settings::default(), &mut out);
     out
@@ -111,11 +111,18 @@ fn the_whole_intro_has_finite_colours_and_valid_pixels() {
     let t = intro::builtin();
     let (w, h) = (64, 36);
     let s = Settings::default();
+    // Every pixel starts as a sentinel no render writes: a pixel left
+    // unwritten, or written outside 0x00RRGGBB, has a non-zero top byte.
+    const SENTINEL: u32 = 0xdead_beef;
+    let mut img = vec![SENTINEL; (w * h) as usize];
     let mut time = 0.0;
     while time <= t.duration() {
-        let (img, stats) = render::render_at(&t, time, w, h, &s);
+        let moment = t.eval(time);
+        img.fill(SENTINEL);
+        let stats = render::render(&Frame::new(&moment.scene, &moment.texts, w, h), &s, &mut img);
         assert_eq!(stats.non_finite, 0, "t = {time}: {} points had NaN or infinite colour", stats.non_finite);
-        assert!(img.iter().all(|&p| p >> 24 == 0), "t = {time}: a pixel outside 0x00RRGGBB");
+        let bad = img.iter().filter(|&&p| p >> 24 != 0).count();
+        assert_eq!(bad, 0, "t = {time}: {bad} pixels unwritten or outside 0x00RRGGBB");
         time += 0.25;
     }
 }

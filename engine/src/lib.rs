@@ -3,14 +3,18 @@
 //! and the 64 KiB build share it unchanged.
 //!
 //! A frame is a pure function of time: [`timeline::Timeline::eval`] gives the
-//! [`frame::Moment`] at `t`; [`frame::Frame`] prepares it for one image size;
-//! the caller renders its bands (on as many threads as it likes) with
-//! [`frame::Frame::render_band`]. The design follows M. Luňák, "Graphics intro
-//! 64kB using ray tracing" (Brno University of Technology, 2008).
+//! [`timeline::Moment`] at `t`; [`frame::Frame`] prepares its scene and texts
+//! for one image size and hands out its bands, which the caller renders (on
+//! as many threads as it likes) with [`frame::Frame::render_band`]. Inside a
+//! band the subdivision asks the tracer for points; what a point carries
+//! between the two is [`features`]. The modules and the path of `t` to a
+//! pixel are drawn in docs/architecture.md. The design follows M. Luňák,
+//! "Graphics intro 64kB using ray tracing" (Brno University of Technology, 2008).
 #![cfg_attr(not(test), no_std)]
 
 pub mod camera;
 pub mod color;
+pub mod features;
 pub mod fixed;
 pub mod font;
 pub mod frame;
@@ -23,8 +27,8 @@ pub mod timeline;
 pub mod tracer;
 pub mod vec;
 
-#[cfg(test)]
-pub(crate) mod test_support;
+#[cfg(any(test, feature = "testing"))]
+pub mod test_support;
 
 pub use glam;
 pub use simd::{InLanes, Isa};

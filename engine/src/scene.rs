@@ -12,6 +12,13 @@ pub const MAX_LIGHTS: usize = 4;
 /// Materials in one timeline.
 pub const MAX_MATERIALS: usize = 16;
 
+/// Id of light `index`. Objects are identified by their index,
+/// `0..MAX_OBJECTS`; lights follow them.
+#[inline(always)]
+pub const fn light_id(index: usize) -> u32 {
+    (MAX_OBJECTS + index) as u32
+}
+
 /// Geometry of an object: a closed set, matched directly by the tracer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {

@@ -7,36 +7,8 @@
 use raytro_engine::glam::{DVec3, Vec3};
 use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect};
 use raytro_engine::simd::{Bits, Mask, Portable, Real};
+use raytro_engine::test_support::Rng;
 use raytro_engine::vec::{Ray, V3};
-
-/// A small seeded generator (xorshift64*), so failures reproduce.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> u64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        self.0.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    /// Uniform in [0, 1).
-    fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.unit()
-    }
-    /// Uniform on the unit sphere.
-    fn direction(&mut self) -> DVec3 {
-        loop {
-            let v = DVec3::new(self.range(-1.0, 1.0), self.range(-1.0, 1.0), self.range(-1.0, 1.0));
-            let l = v.length_squared();
-            if l > 1e-6 && l <= 1.0 {
-                return v / l.sqrt();
-            }
-        }
-    }
-}
 
 fn ray(o: Vec3, d: Vec3) -> Ray<Portable> {
     Ray { origin: V3::splat(o), dir: V3::splat(d) }
@@ -357,7 +329,7 @@ fn property_the_bounding_ball_never_culls_a_hit_or_a_shadow() {
     for _ in 0..5_000 {
         let s = 10f64.powf(rng.range(-2.0, 4.0));
         let at = DVec3::new(rng.range(-50.0, 50.0), rng.range(-50.0, 50.0), rng.range(-50.0, 50.0)) * s;
-        let spheres: Vec<(Vec3, f32)> = (0..1 + rng.next() % 8).map(|_| ((at + rng.direction() * rng.range(0.0, 5.0) * s).as_vec3(), (rng.range(0.05, 2.0) * s) as f32)).collect();
+        let spheres: Vec<(Vec3, f32)> = (0..1 + rng.next_u64() % 8).map(|_| ((at + rng.direction() * rng.range(0.0, 5.0) * s).as_vec3(), (rng.range(0.05, 2.0) * s) as f32)).collect();
         let ball = bounding_ball(spheres.iter().copied());
         for _ in 0..20 {
             let o = (at + rng.direction() * rng.range(0.0, 12.0) * s).as_vec3();

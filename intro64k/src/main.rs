@@ -16,6 +16,7 @@ mod x11;
 use args::Mode;
 use core::ffi::{c_char, c_int, CStr};
 use core::mem::MaybeUninit;
+use raytro_engine::color::unpack;
 use raytro_engine::frame::{Frame, MAX_SIDE};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
@@ -78,7 +79,7 @@ fn timeline() -> &'static Timeline {
 /// Renders the moment at `t` at `width × height` into `out` on every core.
 fn render(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, t: f32, width: u32, height: u32, out: &mut [u32]) {
     let moment = timeline.eval(t);
-    let frame = Frame::new(&moment, width, height);
+    let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     pool.render(&frame, settings, out);
 }
 
@@ -92,7 +93,7 @@ fn write_frame(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings
     let mut rgb = [0u8; 3 * MAX_SIDE as usize];
     for row in pixels.chunks(width as usize) {
         for (p, out) in row.iter().zip(rgb.chunks_mut(3)) {
-            out.copy_from_slice(&[(p >> 16) as u8, (p >> 8) as u8, *p as u8]);
+            out.copy_from_slice(&unpack(*p).map(|c| c as u8));
         }
         ok = ok && sys::write_all(1, &rgb[..row.len() * 3]);
     }

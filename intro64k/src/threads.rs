@@ -7,16 +7,15 @@
 use crate::sys::{self, futex_wait, futex_wake, Mem};
 use core::ffi::c_void;
 use core::sync::atomic::{AtomicPtr, AtomicU32, Ordering::*};
-use raytro_engine::frame::Frame;
+use raytro_engine::frame::{Bands, Frame};
 use raytro_engine::subdivision::{Scratch, Settings};
 
 /// What a round renders; lives on the caller's stack for the round.
 struct Job {
     frame: *const Frame<'static>,
     settings: Settings,
+    bands: Bands,
     out: *mut u32,
-    width: usize,
-    height: u32,
 }
 
 /// The job of the current round.
@@ -58,13 +57,7 @@ impl Pool {
     /// every thread of the pool; returns when every band is done.
     pub fn render(&mut self, frame: &Frame<'static>, settings: &Settings, out: &mut [u32]) {
         debug_assert_eq!(out.len(), (frame.width() * frame.height()) as usize);
-        let job = Job {
-            frame,
-            settings: *settings,
-            out: out.as_mut_ptr(),
-            width: frame.width() as usize,
-            height: frame.height(),
-        };
+        let job = Job { frame, settings: *settings, bands: frame.bands(settings), out: out.as_mut_ptr() };
         JOB.store(&job as *const Job as *mut Job, Relaxed);
         NEXT_BAND.store(0, Relaxed);
         BUSY.store(self.workers, Relaxed);
@@ -108,18 +101,15 @@ extern "C" fn worker(scratch: *mut c_void) -> *mut c_void {
 
 /// Takes bands from the shared counter and renders them until none is left.
 fn render_bands(job: &Job, scratch: &mut Scratch) {
-    let band_height = job.settings.band_height();
-    let bands = job.settings.bands(job.height);
     loop {
         let band = NEXT_BAND.fetch_add(1, Relaxed);
-        if band >= bands {
+        if band >= job.bands.count() {
             return;
         }
-        let y = band * band_height;
-        let rows = band_height.min(job.height - y) as usize;
-        // SAFETY: bands are disjoint row ranges inside the caller's `out`,
+        let pixels = job.bands.pixels(job.bands.get(band));
+        // SAFETY: bands are disjoint pixel ranges inside the caller's `out`,
         // and each band index is handed out once per round.
-        let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(y as usize * job.width), rows * job.width) };
+        let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(pixels.start), pixels.len()) };
         // SAFETY: the frame outlives the round (see `Pool::render`).
         unsafe { &*job.frame }.render_band(&job.settings, band, out, scratch);
     }

@@ -243,16 +243,10 @@ pub fn build_stub(root: &Path, work: &Path, packed: &Packed, unpacked_len: usize
 mod tests {
     use super::*;
 
-    /// Small deterministic generator for test data (xorshift64*).
-    pub fn noise(len: usize, mut seed: u64) -> Vec<u8> {
-        (0..len)
-            .map(|_| {
-                seed ^= seed >> 12;
-                seed ^= seed << 25;
-                seed ^= seed >> 27;
-                (seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 56) as u8
-            })
-            .collect()
+    /// Deterministic test data: the top bytes of the engine's seeded generator.
+    pub fn noise(len: usize, seed: u64) -> Vec<u8> {
+        let mut rng = raytro_engine::test_support::Rng(seed);
+        (0..len).map(|_| (rng.next_u64() >> 56) as u8).collect()
     }
 
     fn text(len: usize) -> Vec<u8> {

@@ -1,0 +1,147 @@
+//! Filling a square without tracing (thesis ch. 3.4): flat with one colour,
+//! bilinear between its corners' colours, or textured: bilinear light with
+//! the primary hit's checker evaluated per pixel. A fill writes its square
+//! without the right and bottom edges, which the next square fills, so each
+//! pixel is written once.
+
+use super::refine::{Refiner, Square};
+use crate::color::unpack;
+use crate::features::{checker_cell, compose, resolve, Sample};
+use crate::simd::{Real, LANES};
+use crate::vec::V3;
+
+impl Refiner<'_> {
+    /// The grid rows a fill of `r` writes: its own, up to the next square's
+    /// (the shared edge is that square's), and only those in this band.
+    fn fill_rows(&self, r: Square) -> core::ops::Range<usize> {
+        let last = self.y as usize + r.y1 as usize + 1 == self.tracer.height as usize;
+        let y_end = if last || r.y1 == r.y0 { r.y1 } else { r.y1 - 1 };
+        r.y0 as usize..(y_end as usize).min(self.band_rows - 1) + 1
+    }
+
+    /// The last grid column a fill of `r` writes: like [`Refiner::fill_rows`],
+    /// the right edge belongs to the next square, except at the frame's edge.
+    /// Each pixel is filled once, which keeps the fills short (8, not 9, pixels
+    /// a row for square 8: one packet of lanes for the textured fill).
+    fn fill_last_column(&self, r: Square) -> usize {
+        let last = self.x as usize + r.x1 as usize + 1 == self.width;
+        (if last || r.x1 == r.x0 { r.x1 } else { r.x1 - 1 }) as usize
+    }
+
+    pub(super) fn fill_flat(&mut self, r: Square, rgb: u32) {
+        let x_end = self.fill_last_column(r);
+        for gy in self.fill_rows(r) {
+            let row = gy * self.width + self.x as usize;
+            self.out[row + r.x0 as usize..=row + x_end].fill(rgb);
+        }
+    }
+
+    /// Bilinear interpolation of the corners' encoded colours.
+    #[inline(always)]
+    pub(super) fn fill_bilinear<R: Real>(&mut self, r: Square, c: [&Sample; 4]) {
+        let corners = c.map(|s| unpack(s.rgb).map(|v| v as f32));
+        self.fill_with::<R, 3, BilinearShade>(r, corners, BilinearShade);
+    }
+
+    /// The checker re-evaluated per pixel from perspective-correct texture
+    /// coordinates over bilinear light: each corner is shaded and encoded on
+    /// both colours of the checker (`base ∘ factor + rest`), and the pixel's
+    /// cell picks which of the two interpolated colours it shows.
+    #[inline(always)]
+    pub(super) fn fill_textured<R: Real>(&mut self, r: Square, c: [&Sample; 4]) {
+        let Some(tex) = self.tracer.texture(c[0].object) else {
+            return self.fill_bilinear::<R>(r, c);
+        };
+        // Lane k: corner k % 4 on checker colour k / 4.
+        let second = R::gather(|k| (k / 4) as f32).gt(R::splat(0.5));
+        let base = V3::<R>::select(second, V3::splat(tex.color2), V3::splat(tex.color));
+        let factor = V3::<R>::new(R::gather(|k| c[k % 4].base_factor[0]), R::gather(|k| c[k % 4].base_factor[1]), R::gather(|k| c[k % 4].base_factor[2]));
+        let rest = V3::<R>::new(R::gather(|k| c[k % 4].rest[0]), R::gather(|k| c[k % 4].rest[1]), R::gather(|k| c[k % 4].rest[2]));
+        let encoded = resolve(compose(base, factor, rest), self.tracer.fade());
+        // Channels: red, green, blue on either checker colour, then the
+        // texture coordinates over depth and 1 / depth.
+        let corners: [[f32; 10]; 4] = core::array::from_fn(|i| {
+            let e = |k: usize, j: usize| encoded[k][i + j] as f32;
+            let (q, w) = (c[i].texture_q, c[i].texture_w);
+            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
+        });
+        self.fill_with::<R, 10, CheckerShade>(r, corners, CheckerShade { inv_scale: tex.inv_scale });
+    }
+
+    /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
+    /// of `r` bilinearly over the pixels its fill writes, eight at a time,
+    /// and stores the colours `shade` makes of them. (No vector code in
+    /// closures here: a closure does not get the caller's instruction set.)
+    #[inline(always)]
+    fn fill_with<R: Real, const N: usize, S: Shade<N>>(&mut self, r: Square, c: [[f32; N]; 4], shade: S) {
+        let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
+        let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
+        let x_end = self.fill_last_column(r);
+        let lanes = R::gather(|i| i as f32);
+        for gy in self.fill_rows(r) {
+            let fy = (gy - r.y0 as usize) as f32 * inv_h;
+            let left: [f32; N] = core::array::from_fn(|k| c[0][k] + (c[2][k] - c[0][k]) * fy);
+            let right: [f32; N] = core::array::from_fn(|k| c[1][k] + (c[3][k] - c[1][k]) * fy);
+            let row = gy * self.width + self.x as usize;
+            let mut x0 = r.x0 as usize;
+            while x0 <= x_end {
+                let fx = (lanes + R::splat((x0 - r.x0 as usize) as f32)) * R::splat(inv_w);
+                let mut channels = [fx; N];
+                for k in 0..N {
+                    channels[k] = R::splat(left[k]) + R::splat(right[k] - left[k]) * fx;
+                }
+                let rgb = shade.shade(&channels);
+                // A full group is one fixed-size store, not a call to memmove.
+                let n = (x_end + 1 - x0).min(LANES);
+                if n == LANES {
+                    self.out[row + x0..row + x0 + LANES].copy_from_slice(&rgb);
+                } else {
+                    for (p, v) in self.out[row + x0..row + x0 + n].iter_mut().zip(rgb) {
+                        *p = v;
+                    }
+                }
+                x0 += LANES;
+            }
+        }
+    }
+}
+
+/// What a fill makes of its interpolated channels: eight packed colours.
+trait Shade<const N: usize> {
+    fn shade<R: Real>(&self, channels: &[R; N]) -> [u32; LANES];
+}
+
+/// Encoded red, green and blue, as they are.
+struct BilinearShade;
+
+impl Shade<3> for BilinearShade {
+    #[inline(always)]
+    fn shade<R: Real>(&self, ch: &[R; 3]) -> [u32; LANES] {
+        round_and_pack(ch[0], ch[1], ch[2])
+    }
+}
+
+/// Red, green and blue on either checker colour, chosen by the cell of the
+/// texture coordinates (over depth) and 1 / depth that follow.
+struct CheckerShade {
+    inv_scale: f32,
+}
+
+impl Shade<10> for CheckerShade {
+    #[inline(always)]
+    fn shade<R: Real>(&self, ch: &[R; 10]) -> [u32; LANES] {
+        let inv_depth = ch[9].recip();
+        let (parity, _) = checker_cell(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), R::splat(self.inv_scale));
+        let odd = parity.gt(R::splat(0.5));
+        round_and_pack(R::select(odd, ch[3], ch[0]), R::select(odd, ch[4], ch[1]), R::select(odd, ch[5], ch[2]))
+    }
+}
+
+/// Encoded channel values rounded and packed as `0x00RRGGBB`, lane by lane
+/// (the sum is exact in `f32`: it is below 2^24).
+#[inline(always)]
+fn round_and_pack<R: Real>(r: R, g: R, b: R) -> [u32; LANES] {
+    let half = R::splat(0.5);
+    let packed = (r + half).floor() * R::splat(65536.0) + (g + half).floor() * R::splat(256.0) + (b + half).floor();
+    packed.value_as_bits().to_array().map(f32::to_bits)
+}

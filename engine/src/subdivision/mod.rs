@@ -1,0 +1,199 @@
+//! Adaptive subdivision of the image (thesis ch. 3.4, `checkSquare`).
+//!
+//! The frame is cut into squares of `square` pixels that overlap: neighbours
+//! share their corner pixels. Only corners are traced at first; a square whose
+//! corners agree is filled without tracing, one whose corners disagree is split
+//! into four (tracing its edge midpoints and centre), down to single pixels.
+//! In that last split the improved rule traces an edge midpoint only where
+//! the edge's two ends disagree; elsewhere the pixel is their mean.
+//! A fill writes its square without the right and bottom edges, which the
+//! next square fills, so each pixel is written once.
+//! Squares at the right and bottom edge of a frame whose size is not a multiple
+//! of the square size are narrower; the same rule handles them.
+//!
+//! Work is done per band of rows (the unit the caller parallelises), and within
+//! a band per block of `block × block` pixels, left to right. A block keeps its
+//! traced points in a grid; the column it shares with the next block is carried
+//! over, so within a band no point is traced twice. The row a band shares with
+//! the band below is traced by both (they run in parallel). Subdivision goes
+//! level by level: all points a level needs are traced as one list, so packets
+//! of eight rays stay full.
+//!
+//! - `refine`: one block, level by level ([`render_band`] runs the blocks of a band);
+//! - `fill`: the flat, bilinear and textured fills;
+//! - `scratch`: the per-thread working memory.
+
+mod fill;
+mod refine;
+mod scratch;
+#[cfg(test)]
+mod tests;
+
+use crate::features::Sample;
+use crate::frame::Band;
+use crate::simd::Real;
+use crate::tracer::{Stats, Tracer};
+use crate::{InLanes, Isa};
+use refine::Refiner;
+pub use scratch::Scratch;
+
+/// The thesis square size: its measured best balance of speed and detail.
+pub const DEFAULT_SQUARE: u32 = 8;
+/// Largest square size accepted.
+pub const MAX_SQUARE: u32 = 64;
+/// Target side of a block; a block holds whole squares.
+const BLOCK_TARGET: u32 = 64;
+/// Side of the point grid of the largest block.
+const GRID: usize = BLOCK_TARGET as usize + 1;
+
+/// Which corner properties must agree for a square to be filled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Rule {
+    /// Thesis ch. 3.4: equal colours fill flat; else equal object ids along the
+    /// ray path and equal light states fill by bilinear interpolation.
+    Thesis,
+    /// The thesis rule split in two. Hard features (objects along the path,
+    /// shadows of opaque objects and texture cells at every hit) must agree
+    /// even when the colours are equal, down to single pixels; soft ones
+    /// (terminators, highlights and nearness to them, faint shadows cast
+    /// through glass only, at every hit) down to [`SOFT_SPAN`]. Where only
+    /// the primary hit's texture cell differs, the texture is evaluated per
+    /// pixel instead of splitting (thesis ch. 4
+    /// names texture detail and small highlights between corners as what its
+    /// rule loses).
+    Improved,
+}
+
+/// What to do with a square, given its corners.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fill {
+    Flat,
+    Bilinear,
+    /// Bilinear light, the primary hit's texture evaluated per pixel.
+    Textured,
+    Split,
+}
+
+/// Largest square side, in pixels, that the improved rule fills across a
+/// soft feature (the terminator of a light, the edge of a highlight or of
+/// the area near one): diffuse and specular terms fade smoothly across them,
+/// so bilinear light there is within a step or two, while tracing such edges
+/// pixel by pixel takes many points.
+pub const SOFT_SPAN: u32 = 2;
+
+/// The refinement rule: how a square with corners `c` and longer side `span`
+/// pixels is completed.
+#[inline(always)]
+pub fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
+    let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(c[0]));
+    match rule {
+        Rule::Thesis if same(|s| s.rgb) => Fill::Flat,
+        Rule::Thesis if same(|s| s.ids) && same(|s| s.lights) => Fill::Bilinear,
+        Rule::Thesis => Fill::Split,
+        Rule::Improved => {
+            let (hard, soft) = (same(|s| s.ids) && same(|s| s.detail), same(|s| s.soft));
+            match (hard && (soft || span <= SOFT_SPAN), same(|s| s.cell), same(|s| s.rgb)) {
+                (false, _, _) => Fill::Split,
+                (true, true, true) => Fill::Flat,
+                (true, true, false) => Fill::Bilinear,
+                // Same object all round (the ids agree), in other cells.
+                (true, false, _) => Fill::Textured,
+            }
+        }
+    }
+}
+
+/// For the improved rule, whether the pixel between corners `a` and `b`, two
+/// pixels apart on the edge of a square being split into single pixels, is
+/// their mean instead of traced. They must agree on everything the rule
+/// compares at that size: the bet the rule makes on a square whose corners
+/// agree, made on the one pixel between two of them.
+#[inline(always)]
+pub fn edge_agrees(rule: Rule, a: &Sample, b: &Sample) -> bool {
+    rule == Rule::Improved && a.ids == b.ids && a.detail == b.detail && a.cell == b.cell
+}
+
+/// The mean of two packed colours, channel by channel, rounded up.
+#[inline(always)]
+fn mean_rgb(a: u32, b: u32) -> u32 {
+    (a | b) - (((a ^ b) & 0x00fe_fefe) >> 1)
+}
+
+/// How a frame is refined.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Settings {
+    /// Square size in pixels, 1 ..= [`MAX_SQUARE`]; 1 traces every pixel.
+    pub square: u32,
+    pub rule: Rule,
+    pub isa: Isa,
+    /// Paint the points the subdivision traced in [`POINT_MARK`] instead of
+    /// their colour: a picture of where the rule spends its rays.
+    pub show_points: bool,
+}
+
+/// The colour of traced points when [`Settings::show_points`] is set.
+pub const POINT_MARK: u32 = 0xff00ff;
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect(), show_points: false }
+    }
+}
+
+impl Settings {
+    /// The square side in pixels: [`Settings::square`] clamped to 1 ..= [`MAX_SQUARE`].
+    pub fn square_side(&self) -> u32 {
+        self.square.clamp(1, MAX_SQUARE)
+    }
+    /// Side of a block: the largest multiple of the square size up to 64.
+    pub fn block(&self) -> u32 {
+        let s = self.square_side();
+        s * (BLOCK_TARGET / s).max(1)
+    }
+}
+
+/// Renders `band` of the frame into `out`, which holds exactly that band's
+/// rows, `tracer.width` pixels each. The one dispatch of the band: every
+/// block, trace and fill below runs in the lanes of `settings.isa`.
+pub fn render_band(tracer: &Tracer, settings: &Settings, band: Band, out: &mut [u32], scratch: &mut Scratch) -> Stats {
+    /// One band in the lanes of the chosen instruction set.
+    struct Job<'a>(&'a Tracer, &'a Settings, Band, &'a mut [u32], &'a mut Scratch);
+    impl InLanes for Job<'_> {
+        type Output = Stats;
+        #[inline(always)]
+        fn run<R: Real>(self) -> Stats {
+            render_band_in::<R>(self.0, self.1, self.2, self.3, self.4)
+        }
+    }
+    settings.isa.run(Job(tracer, settings, band, out, scratch))
+}
+
+/// [`render_band`] in the lanes `R`: its blocks left to right, each passing
+/// the column it shares with the next one on.
+#[inline(always)]
+fn render_band_in<R: Real>(tracer: &Tracer, settings: &Settings, band: Band, out: &mut [u32], scratch: &mut Scratch) -> Stats {
+    let (w, h) = (tracer.width, tracer.height);
+    let (y, rows) = (band.y, band.rows as usize);
+    debug_assert_eq!(out.len(), rows * w as usize, "band slice size");
+    let mut stats = Stats::default();
+    if rows == 0 || w == 0 {
+        return stats;
+    }
+    let bw = settings.block();
+    // Corner rows of this band's grid: up to the band's last row, or one past
+    // it where the next band starts (the shared row, which single-pixel
+    // squares do not need); a band below starts at row `y + rows`.
+    let grid_h = if settings.square_side() == 1 { rows as u32 - 1 } else { (rows as u32).min(h - 1 - y) };
+    let blocks = ((w - 1).div_ceil(bw)).max(1);
+    let mut block = Refiner { tracer, settings, x: 0, y, band_rows: rows, width: w as usize, out };
+    for b in 0..blocks {
+        block.x = b * bw;
+        let grid_w = bw.min(w - 1 - block.x);
+        let carried = b > 0;
+        block.render::<R>(grid_w as usize, grid_h as usize, carried, scratch, &mut stats);
+        if b + 1 < blocks {
+            scratch.carry(bw as usize, grid_h as usize);
+        }
+    }
+    stats
+}

@@ -1,0 +1,181 @@
+//! One block of a band, refined level by level (thesis `checkSquare`): its
+//! square corners traced, then every square filled or split into four, the
+//! new corners of a level traced together, down to single pixels.
+
+use super::scratch::Scratch;
+use super::{classify, edge_agrees, mean_rgb, Fill, Settings, GRID, POINT_MARK};
+use crate::features::Sample;
+use crate::simd::Real;
+use crate::tracer::{Stats, Tracer};
+
+/// A square of the point grid, corners inclusive (narrower at the right and
+/// bottom edges of a frame whose size is not a multiple of the square size).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Square {
+    pub(super) x0: u8,
+    pub(super) y0: u8,
+    pub(super) x1: u8,
+    pub(super) y1: u8,
+}
+
+/// Corner coordinates along one axis of a block: multiples of the square size,
+/// and the block's last point.
+fn corners(extent: usize, square: usize) -> impl Iterator<Item = usize> {
+    (0..extent).step_by(square).chain(core::iter::once(extent))
+}
+
+/// Consecutive corner pairs: the squares along one axis (one degenerate span
+/// `(0, 0)` for a block one pixel wide).
+fn spans(extent: usize, square: usize) -> impl Iterator<Item = (usize, usize)> {
+    let ends = corners(extent, square).skip(1).chain((extent == 0).then_some(0));
+    corners(extent, square).zip(ends)
+}
+
+/// One block being refined: its place in the frame and the band's pixels.
+pub(super) struct Refiner<'a> {
+    pub(super) tracer: &'a Tracer,
+    pub(super) settings: &'a Settings,
+    /// Pixel of grid point (0, 0).
+    pub(super) x: u32,
+    pub(super) y: u32,
+    /// Rows of the band slice (grid rows at or past it belong to the next band).
+    pub(super) band_rows: usize,
+    pub(super) width: usize,
+    pub(super) out: &'a mut [u32],
+}
+
+impl Refiner<'_> {
+    /// Refines the block of `grid_w × grid_h` grid steps at `(self.x,
+    /// self.y)`; with `carried`, its first column is traced already.
+    #[inline(always)]
+    pub(super) fn render<R: Real>(&mut self, grid_w: usize, grid_h: usize, carried: bool, s: &mut Scratch, stats: &mut Stats) {
+        s.begin_block(carried);
+        let square = self.settings.square_side() as usize;
+        // Level 0: the corners of every square.
+        let mut n_todo = 0;
+        for gy in corners(grid_h, square) {
+            for gx in corners(grid_w, square) {
+                s.want(gx, gy, &mut n_todo);
+            }
+        }
+        let mut n_squares = 0;
+        for (y0, y1) in spans(grid_h, square) {
+            for (x0, x1) in spans(grid_w, square) {
+                s.squares[n_squares] = Square { x0: x0 as u8, y0: y0 as u8, x1: x1 as u8, y1: y1 as u8 };
+                n_squares += 1;
+            }
+        }
+        // Trace a level's points, then fill or split its squares, until every
+        // square is filled or down to pixels.
+        loop {
+            self.trace::<R>(s, n_todo, stats);
+            if n_squares == 0 {
+                break;
+            }
+            (n_squares, n_todo) = self.refine_level::<R>(s, n_squares);
+        }
+        // Traced points always show their own colour, over any fill.
+        for &i in s.done() {
+            let rgb = if self.settings.show_points { POINT_MARK } else { s.samples[i as usize].rgb };
+            self.put(i as usize % GRID, i as usize / GRID, rgb);
+        }
+    }
+
+    /// Fills or splits the first `n` squares of `s.squares`: the squares of
+    /// the next level (in their place) and the number of points they queued.
+    #[inline(always)]
+    fn refine_level<R: Real>(&mut self, s: &mut Scratch, n: usize) -> (usize, usize) {
+        let (mut n_next, mut n_todo) = (0, 0);
+        for i in 0..n {
+            let r = s.squares[i];
+            let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
+            if w <= 1 && h <= 1 {
+                continue;
+            }
+            let at = |x: u8, y: u8| &s.samples[y as usize * GRID + x as usize];
+            let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
+            match classify(self.settings.rule, c, w.max(h) as u32) {
+                Fill::Flat => self.fill_flat(r, c[0].rgb),
+                Fill::Bilinear => self.fill_bilinear::<R>(r, c),
+                Fill::Textured => self.fill_textured::<R>(r, c),
+                Fill::Split => {
+                    let means = self.edge_means(r, c);
+                    self.split(s, r, means, &mut n_next, &mut n_todo);
+                }
+            }
+        }
+        // Only the squares queued: swapping the whole arrays would move 34 KB.
+        s.squares[..n_next].copy_from_slice(&s.next[..n_next]);
+        (n_next, n_todo)
+    }
+
+    /// For a square `r` with corners `c` that splits into single pixels,
+    /// the colour of each edge midpoint (top, left, right, bottom) that is
+    /// the mean of agreeing ends instead of traced.
+    #[inline(always)]
+    fn edge_means(&self, r: Square, c: [&Sample; 4]) -> [Option<u32>; 4] {
+        let mut mean = [None; 4];
+        if r.x1 - r.x0 <= 2 && r.y1 - r.y0 <= 2 {
+            for (m, (a, b)) in mean.iter_mut().zip([(0, 1), (0, 2), (1, 3), (2, 3)]) {
+                if edge_agrees(self.settings.rule, c[a], c[b]) {
+                    *m = Some(mean_rgb(c[a].rgb, c[b].rgb));
+                }
+            }
+        }
+        mean
+    }
+
+    /// Splits square `r` into its (up to four) children in `s.next`, and
+    /// queues their new corners: the edge midpoints (except those given a
+    /// `mean`) and the centre.
+    #[inline(always)]
+    fn split(&mut self, s: &mut Scratch, r: Square, mean: [Option<u32>; 4], n_next: &mut usize, n_todo: &mut usize) {
+        let (w, h) = (r.x1 - r.x0, r.y1 - r.y0);
+        let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
+        let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
+        // Top, left, right and bottom edge midpoints.
+        let mids = [mx.map(|x| (x, r.y0)), my.map(|y| (r.x0, y)), my.map(|y| (r.x1, y)), mx.map(|x| (x, r.y1))];
+        let xs = [(r.x0, mx.unwrap_or(r.x1)), (mx.unwrap_or(r.x1), r.x1)];
+        let ys = [(r.y0, my.unwrap_or(r.y1)), (my.unwrap_or(r.y1), r.y1)];
+        for (y0, y1) in ys.into_iter().take(1 + my.is_some() as usize) {
+            for (x0, x1) in xs.into_iter().take(1 + mx.is_some() as usize) {
+                s.next[*n_next] = Square { x0, y0, x1, y1 };
+                *n_next += 1;
+            }
+        }
+        for (at, mean) in mids.into_iter().zip(mean) {
+            match (at, mean) {
+                (Some((x, y)), Some(rgb)) => self.put(x as usize, y as usize, rgb),
+                (Some((x, y)), None) => s.want(x as usize, y as usize, n_todo),
+                (None, _) => {}
+            }
+        }
+        if let (Some(x), Some(y)) = (mx, my) {
+            s.want(x as usize, y as usize, n_todo);
+        }
+    }
+
+    /// Writes the pixel of grid point `(gx, gy)`, if it is in this band.
+    #[inline(always)]
+    pub(super) fn put(&mut self, gx: usize, gy: usize, rgb: u32) {
+        if gy < self.band_rows {
+            self.out[gy * self.width + self.x as usize + gx] = rgb;
+        }
+    }
+
+    /// Traces the `n` grid points queued in `s.todo` and stores their samples.
+    #[inline(always)]
+    fn trace<R: Real>(&self, s: &mut Scratch, n: usize, stats: &mut Stats) {
+        if n == 0 {
+            return;
+        }
+        for (p, &i) in s.points[..n].iter_mut().zip(&s.todo[..n]) {
+            let (gx, gy) = (i as usize % GRID, i as usize / GRID);
+            *p = ((self.x as usize + gx) as u16, (self.y as usize + gy) as u16);
+        }
+        self.tracer.trace_in::<R>(&s.points[..n], &mut s.traced[..n], stats);
+        for (&i, t) in s.todo[..n].iter().zip(&s.traced[..n]) {
+            s.samples[i as usize] = *t;
+        }
+    }
+}

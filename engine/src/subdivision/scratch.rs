@@ -1,0 +1,91 @@
+//! Per-thread working memory of the subdivision: the point grid of one
+//! block, which points are traced, and the lists of squares and points each
+//! level works through.
+
+use super::refine::Square;
+use super::GRID;
+use crate::features::Sample;
+
+/// Per-thread working memory for [`super::render_band`]; allocate once, reuse.
+pub struct Scratch {
+    pub(super) samples: [Sample; GRID * GRID],
+    /// `stamp[i] == generation` when grid point `i` is traced for this block.
+    stamp: [u32; GRID * GRID],
+    generation: u32,
+    pub(super) squares: [Square; GRID * GRID],
+    pub(super) next: [Square; GRID * GRID],
+    /// Grid indices waiting to be traced, their pixel coordinates and results.
+    pub(super) todo: [u16; GRID * GRID],
+    pub(super) points: [(u16, u16); GRID * GRID],
+    pub(super) traced: [Sample; GRID * GRID],
+    /// Every grid index traced for the current block (including the carried
+    /// column), for the final pass.
+    done: [u16; GRID * GRID],
+    n_done: usize,
+}
+
+impl Default for Scratch {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Scratch {
+    pub fn new() -> Self {
+        Scratch {
+            samples: [Sample::default(); GRID * GRID],
+            stamp: [0; GRID * GRID],
+            generation: 0,
+            squares: [Square::default(); GRID * GRID],
+            next: [Square::default(); GRID * GRID],
+            todo: [0; GRID * GRID],
+            done: [0; GRID * GRID],
+            n_done: 0,
+            points: [(0, 0); GRID * GRID],
+            traced: [Sample::default(); GRID * GRID],
+        }
+    }
+
+    /// Starts a block: no point is traced yet, except the column carried
+    /// from the block before when `carried`.
+    pub(super) fn begin_block(&mut self, carried: bool) {
+        self.generation += 1;
+        debug_assert!(!carried || self.stamp[0] == self.generation, "carried column is stamped");
+        if !carried {
+            self.n_done = 0;
+        }
+    }
+
+    /// Queues grid point `(gx, gy)` for tracing unless it is traced already.
+    pub(super) fn want(&mut self, gx: usize, gy: usize, n: &mut usize) {
+        let i = gy * GRID + gx;
+        if self.stamp[i] != self.generation {
+            self.stamp[i] = self.generation;
+            self.todo[*n] = i as u16;
+            *n += 1;
+            self.done[self.n_done] = i as u16;
+            self.n_done += 1;
+        }
+    }
+
+    /// The grid indices traced for this block.
+    pub(super) fn done(&self) -> &[u16] {
+        &self.done[..self.n_done]
+    }
+
+    /// Moves the traced points of grid column `col` to column 0, stamped for
+    /// the next block.
+    pub(super) fn carry(&mut self, col: usize, grid_h: usize) {
+        let next = self.generation + 1;
+        self.n_done = 0;
+        for gy in 0..=grid_h {
+            let (from, to) = (gy * GRID + col, gy * GRID);
+            if self.stamp[from] == self.generation {
+                self.samples[to] = self.samples[from];
+                self.stamp[to] = next;
+                self.done[self.n_done] = to as u16;
+                self.n_done += 1;
+            }
+        }
+    }
+}

@@ -1,0 +1,147 @@
+//! The refinement rules on hand-made corners, and whole frames of the thesis
+//! scene against the per-pixel reference, at odd sizes and square sizes.
+
+use super::*;
+use crate::frame::Frame;
+use crate::scene::Scene;
+
+fn sample(rgb: u32, ids: u32, lights: u32, detail: u32) -> Sample {
+    Sample { rgb, ids, lights, detail, ..Sample::default() }
+}
+
+#[test]
+fn thesis_rule() {
+    let a = sample(0x102030, 1, 1, 7);
+    // Equal colours fill flat even across different objects.
+    assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x102030, 2, 0, 0)].each_ref(), 8), Fill::Flat);
+    // Same path and lights: bilinear; detail is ignored by the thesis rule.
+    assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 1, 9)].each_ref(), 8), Fill::Bilinear);
+    assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 2, 1, 7)].each_ref(), 8), Fill::Split, "ids differ");
+    assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 2, 7)].each_ref(), 8), Fill::Split, "light states differ");
+    assert_eq!(classify(Rule::Thesis, [a, a, a, sample(0x405060, 1, 2, 7)].each_ref(), 2), Fill::Split, "at any size");
+}
+
+#[test]
+fn improved_rule_also_needs_equal_detail() {
+    let a = sample(0x102030, 1, 1, 7);
+    assert_eq!(classify(Rule::Improved, [a, a, a, a].each_ref(), 8), Fill::Flat);
+    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x405060, 1, 1, 7)].each_ref(), 8), Fill::Bilinear);
+    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 8), Fill::Split, "equal colours, other hard detail");
+    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 1), Fill::Split, "hard detail at any size");
+    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 2, 1, 7)].each_ref(), 8), Fill::Split, "equal colours, other object");
+    let other_cell = Sample { cell: 5, ..a };
+    assert_eq!(classify(Rule::Improved, [a, a, other_cell, a].each_ref(), 8), Fill::Textured, "same object, other texture cell");
+    assert_eq!(classify(Rule::Thesis, [a, a, other_cell, a].each_ref(), 8), Fill::Flat, "the thesis rule sees equal colours");
+}
+
+#[test]
+fn improved_rule_resolves_soft_features_to_soft_span() {
+    let a = sample(0x102030, 1, 1, 7);
+    let highlight = Sample { rgb: 0x405060, soft: 2, ..a };
+    let near = Sample { soft: 4, ..a };
+    for span in [SOFT_SPAN + 1, 8, 64] {
+        assert_eq!(classify(Rule::Improved, [a, a, a, highlight].each_ref(), span), Fill::Split, "highlight edge, span {span}");
+        assert_eq!(classify(Rule::Improved, [a, near, a, a].each_ref(), span), Fill::Split, "equal colours, span {span}");
+    }
+    for span in 1..=SOFT_SPAN {
+        assert_eq!(classify(Rule::Improved, [a, a, a, highlight].each_ref(), span), Fill::Bilinear, "highlight edge, span {span}");
+        assert_eq!(classify(Rule::Improved, [a, near, a, a].each_ref(), span), Fill::Flat, "equal colours, span {span}");
+        let shadowed = Sample { detail: 9, ..highlight };
+        assert_eq!(classify(Rule::Improved, [a, a, shadowed, a].each_ref(), span), Fill::Split, "hard and soft, span {span}");
+    }
+}
+
+#[test]
+fn edge_midpoints_between_agreeing_corners_are_their_mean() {
+    let a = sample(0x102030, 1, 1, 7);
+    // Colours and soft features may differ (below SOFT_SPAN they fade smoothly).
+    assert!(edge_agrees(Rule::Improved, &a, &Sample { rgb: 0x405060, soft: 3, lights: 2, ..a }));
+    assert!(!edge_agrees(Rule::Improved, &a, &Sample { ids: 2, ..a }), "other objects");
+    assert!(!edge_agrees(Rule::Improved, &a, &Sample { detail: 8, ..a }), "a shadow or a secondary cell between");
+    assert!(!edge_agrees(Rule::Improved, &a, &Sample { cell: 5, ..a }), "another texture cell");
+    assert!(!edge_agrees(Rule::Thesis, &a, &a), "the thesis rule traces every pixel of a split square");
+    assert_eq!(mean_rgb(0x000000, 0x010203), 0x010102, "rounded up per channel");
+    assert_eq!(mean_rgb(0xffffff, 0x000000), 0x808080);
+    assert_eq!(mean_rgb(0xff00ff, 0x00ff00), 0x808080, "no carry between channels");
+    assert_eq!(mean_rgb(0x123456, 0x123456), 0x123456);
+}
+
+fn thesis_frame(w: u32, h: u32) -> Frame<'static> {
+    Frame::new(&Scene::thesis(), &[], w, h)
+}
+
+fn render(frame: &Frame, square: u32, rule: Rule) -> (std::vec::Vec<u32>, Stats) {
+    let settings = Settings { square, rule, ..Settings::default() };
+    let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
+    let stats = frame.render(&settings, &mut out, &mut Scratch::new());
+    (out, stats)
+}
+
+fn reference(frame: &Frame) -> std::vec::Vec<u32> {
+    let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
+    frame.render_reference(&Settings::default(), &mut out);
+    out
+}
+
+#[test]
+fn square_one_is_exactly_the_reference_at_any_size() {
+    for (w, h) in [(1, 1), (1, 9), (9, 1), (37, 23), (64, 64), (65, 66), (130, 70)] {
+        let frame = thesis_frame(w, h);
+        let (image, stats) = render(&frame, 1, Rule::Improved);
+        assert!(image == reference(&frame), "{w}x{h}: square 1 differs from the reference");
+        assert_eq!(stats.points, (w * h) as u64, "{w}x{h}: every pixel traced once");
+    }
+}
+
+#[test]
+fn shown_points_are_the_traced_corners_over_the_same_fills() {
+    let frame = thesis_frame(130, 70);
+    let (image, stats) = render(&frame, 8, Rule::Improved);
+    let settings = Settings { square: 8, show_points: true, ..Settings::default() };
+    let mut marked = std::vec![0; image.len()];
+    let marked_stats = frame.render(&settings, &mut marked, &mut Scratch::new());
+    assert_eq!(marked_stats, stats, "the same points are traced");
+    let n = marked.iter().filter(|&&p| p == POINT_MARK).count();
+    assert!(n > 0 && n as u64 <= stats.points, "{n} marked pixels for {} traced points", stats.points);
+    for (i, (&a, &b)) in marked.iter().zip(&image).enumerate() {
+        assert!(a == b || a == POINT_MARK, "pixel {i}: {a:06x}, neither the image's {b:06x} nor the mark");
+    }
+    // Every square corner is traced.
+    for y in (0..70).step_by(8) {
+        for x in (0..130).step_by(8) {
+            assert_eq!(marked[y * 130 + x], POINT_MARK, "corner ({x}, {y}) not marked");
+        }
+    }
+}
+
+#[test]
+fn every_pixel_is_written_at_odd_sizes() {
+    for square in [2, 3, 8, 16, 64] {
+        for (w, h) in [(1, 1), (2, 2), (1, 17), (17, 1), (37, 23), (65, 65), (129, 67)] {
+            let (image, _) = render(&thesis_frame(w, h), square, Rule::Improved);
+            let unwritten = image.iter().filter(|&&p| p >> 24 != 0).count();
+            assert_eq!(unwritten, 0, "square {square}, {w}x{h}: {unwritten} pixels left unwritten");
+        }
+    }
+}
+
+#[test]
+fn corners_are_traced_once_within_a_band() {
+    // One band (up to 32 rows): each corner once, plus any refinement; a
+    // flat background frame needs no refinement at all.
+    let empty = Scene::default();
+    let frame = Frame::new(&empty, &[], 17, 9);
+    let (_, stats) = render(&frame, 8, Rule::Improved);
+    // Corners at x = 0, 8, 16 and y = 0, 8: 3 x 2 points.
+    assert_eq!(stats.points, 6);
+    let frame = Frame::new(&empty, &[], 200, 32);
+    let (_, stats) = render(&frame, 8, Rule::Thesis);
+    // One band. x: 0, 8, ..., 192, 199 (26 columns), y: 0, 8, 16, 24, 31
+    // (5 rows); the column shared by neighbouring blocks is carried, not
+    // retraced.
+    assert_eq!(stats.points, 26 * 5);
+    // Two bands: each traces the row they share (y = 32).
+    let frame = Frame::new(&empty, &[], 200, 64);
+    let (_, stats) = render(&frame, 8, Rule::Thesis);
+    assert_eq!(stats.points, 26 * (5 + 5));
+}

@@ -1,0 +1,75 @@
+//! Visibility: the closest hit of a packet among objects and visible lights,
+//! and the light a shadow ray lets through.
+
+use super::Tracer;
+use crate::camera::overlap;
+use crate::scene::light_id;
+use crate::features::MISS_ID;
+use crate::shapes::{crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball};
+use crate::simd::{Mask, Real};
+use crate::vec::Ray;
+
+impl Tracer {
+    /// Closest hit among objects and visible lights: distance and id per lane.
+    /// Primary packets pass the pixel rectangle they cover: objects whose
+    /// projection lies elsewhere are skipped. Other packets skip the spheres
+    /// when they miss the ball around them all.
+    #[inline(always)]
+    pub(super) fn closest_hit<R: Real>(&self, ray: &Ray<R>, pixels: Option<&[f32; 4]>) -> (R, R) {
+        let mut t = R::splat(f32::INFINITY);
+        let mut id = R::splat(MISS_ID as f32);
+        let mut take = |ts: R, m: R::M, object: u32, t: &mut R| {
+            let closer = m & ts.lt(*t);
+            *t = R::select(closer, ts, *t);
+            id = R::select(closer, R::splat(object as f32), id);
+        };
+        let on_screen = |screen: &[f32; 4]| pixels.is_none_or(|p| overlap(screen, p));
+        if pixels.is_some() || meets_ball(ray, &self.bound, R::splat(f32::INFINITY)).any() {
+            for s in self.spheres.iter().filter(|s| on_screen(&s.screen)) {
+                let (ts, m) = hit_sphere(ray, s.center, s.radius_sq);
+                take(ts, m, s.id, &mut t);
+            }
+        }
+        for s in self.wide_spheres.iter() {
+            let (ts, m) = hit_sphere_wide(ray, s.center, s.radius);
+            take(ts, m, s.id, &mut t);
+        }
+        for r in self.rects.iter().filter(|r| on_screen(&r.screen)) {
+            let (ts, m) = hit_rect(ray, &r.rect);
+            take(ts, m, r.id, &mut t);
+        }
+        for (i, l) in self.lights.iter().enumerate().filter(|(_, l)| on_screen(&l.screen)) {
+            let (ts, m) = hit_sphere(ray, l.position, l.radius_sq);
+            take(ts, m, light_id(i), &mut t);
+        }
+        (t, id)
+    }
+
+    /// Fraction of light reaching the end of each shadow ray (lights do not
+    /// occlude; glass lets its refraction coefficient through).
+    #[inline(always)]
+    pub(super) fn transmittance<R: Real>(&self, ray: &Ray<R>, t_max: R, active: R::M) -> R {
+        let zero = R::splat(0.0);
+        let mut tr = R::select(active, R::splat(1.0), zero);
+        if (meets_ball(ray, &self.bound, t_max) & active).any() {
+            for s in self.spheres.iter() {
+                tr = R::select(crosses_sphere(ray, s.center, s.radius_sq, t_max), tr * R::splat(s.transmit), tr);
+                if !tr.gt(zero).any() {
+                    return tr;
+                }
+            }
+        }
+        for s in self.wide_spheres.iter() {
+            let (ts, m) = hit_sphere_wide(ray, s.center, s.radius);
+            tr = R::select(m & ts.lt(t_max), tr * R::splat(s.transmit), tr);
+        }
+        for r in self.rects.iter() {
+            let (ts, m) = hit_rect(ray, &r.rect);
+            tr = R::select(m & ts.lt(t_max), tr * R::splat(r.transmit), tr);
+            if !tr.gt(zero).any() {
+                return tr;
+            }
+        }
+        tr
+    }
+}

@@ -1,0 +1,260 @@
+//! The tracer against Phong in f64, Snell's law, shadows, the depth and
+//! weight limits, nested media and degenerate rays.
+
+use super::prepare::highlight_cosines;
+use super::*;
+use crate::features::{LIGHT_HIGHLIGHT, LIGHT_LIT, LIGHT_SHADOW, MISS_ID};
+use crate::scene::{Camera, Light, Material, Object, Scene, Shape};
+use crate::simd::mix_u32;
+use crate::test_support::{assert_approx_eq, assert_vec_approx};
+use glam::Vec2;
+
+fn scene(objects: &[(Shape, Material)], lights: &[Light]) -> Scene {
+    let mut s = Scene {
+        background: Vec3::new(0.1, 0.2, 0.3),
+        zenith: Vec3::new(0.0, 0.0, 0.5),
+        ambient: Vec3::splat(0.2),
+        camera: Camera { eye: Vec3::new(0.0, 0.0, -5.0), target: Vec3::ZERO, ..Camera::default() },
+        ..Scene::default()
+    };
+    for (i, (shape, m)) in objects.iter().enumerate() {
+        s.materials.push(*m).unwrap();
+        s.objects.push(Object { shape: *shape, material: i as u8 }).unwrap();
+    }
+    for l in lights {
+        s.lights.push(*l).unwrap();
+    }
+    s
+}
+
+fn sphere(center: Vec3, radius: f32) -> Shape {
+    Shape::Sphere { center, radius }
+}
+
+fn matte() -> Material {
+    Material { color: Vec3::new(0.5, 0.25, 1.0), ambient: 1.0, diffuse: 0.7, specular: 0.5, shininess: 10.0, ..Material::default() }
+}
+
+fn light(position: Vec3) -> Light {
+    Light { position, color: Vec3::ONE, radius: 0.1 }
+}
+
+/// Phong in f64 for one light: ambient + diffuse + specular (thesis ch. 2).
+fn phong(m: &Material, ambient: Vec3, p: Vec3, n: Vec3, eye: Vec3, light: Vec3) -> Vec3 {
+    let l = (light - p).normalize();
+    let v = (eye - p).normalize();
+    let n_dot_l = n.dot(l).max(0.0);
+    let r = n * 2.0 * n.dot(l) - l;
+    let spec = if n_dot_l > 0.0 { m.specular * v.dot(r).max(0.0).powf(m.shininess) } else { 0.0 };
+    ambient * m.color * m.ambient + m.color * m.diffuse * n_dot_l + Vec3::splat(spec)
+}
+
+#[test]
+fn phong_terms_head_on_and_oblique() {
+    let lights = [light(Vec3::new(0.0, 0.0, -10.0))];
+    let s = scene(&[(sphere(Vec3::ZERO, 1.0), matte())], &lights);
+    let t = Tracer::new(&s, 8, 8);
+    let eye = Vec3::new(0.0, 0.0, -5.0);
+    // Head on: n·l = 1 and v·r = 1.
+    let (c, sample, _) = t.trace_ray(eye, Vec3::Z);
+    assert_vec_approx(c, phong(&matte(), s.ambient, -Vec3::Z, -Vec3::Z, eye, lights[0].position), 1e-4);
+    assert_eq!(sample.lights, LIGHT_HIGHLIGHT, "head-on point is lit with a highlight");
+    // Oblique points: diffuse falls with n·l, the highlight with v·r.
+    for target in [Vec3::new(0.5, 0.2, -0.8), Vec3::new(-0.7, 0.6, -0.3), Vec3::new(0.1, -0.9, -0.4)] {
+        let p = target.normalize();
+        let (c, _, _) = t.trace_ray(eye, p - eye);
+        // The pow approximation is within 3e-5·h relative.
+        assert_vec_approx(c, phong(&matte(), s.ambient, p, p, eye, lights[0].position), 1e-3);
+    }
+}
+
+#[test]
+fn misses_see_the_sky_and_lights_are_visible() {
+    let s = scene(&[], &[Light { position: Vec3::new(0.0, 0.0, 5.0), color: Vec3::new(1.0, 0.5, 0.25), radius: 0.5 }]);
+    let t = Tracer::new(&s, 8, 8);
+    let (c, sample, _) = t.trace_ray(Vec3::ZERO, Vec3::new(1.0, 0.0, 0.0));
+    assert_vec_approx(c, s.background, 1e-6);
+    assert_eq!(sample.ids, mix_u32(0, MISS_ID * 4));
+    let (c, _, _) = t.trace_ray(Vec3::ZERO, Vec3::Y);
+    assert_vec_approx(c, s.zenith, 1e-6);
+    let (c, _, _) = t.trace_ray(Vec3::ZERO, Vec3::Z);
+    assert_vec_approx(c, Vec3::new(1.0, 0.5, 0.25), 1e-6);
+}
+
+#[test]
+fn shadows_and_lights_that_do_not_shadow() {
+    let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+    let plain = Material { specular: 0.0, ..matte() };
+    // A big light right above the point: its own sphere must not shadow it,
+    // nor may the second light's sphere, which sits on the first one's path.
+    let lights = [Light { position: Vec3::new(0.0, 4.0, 0.0), color: Vec3::ONE, radius: 0.5 }, Light { position: Vec3::new(0.0, 2.0, 0.0), color: Vec3::ZERO, radius: 0.5 }];
+    let blocker = (sphere(Vec3::new(3.0, 2.0, 0.0), 0.5), plain);
+    let s = scene(&[(floor, plain), blocker], &lights);
+    let t = Tracer::new(&s, 8, 8);
+    let eye = Vec3::new(0.0, 1.0, -3.0);
+    let (c, sample, stats) = t.trace_ray(eye, Vec3::new(0.0, 0.0, 0.0) - eye);
+    assert_eq!(sample.lights & 3, LIGHT_LIT, "light 0 reaches the floor under it");
+    assert_eq!(stats.shadow, 2, "one shadow ray per light");
+    assert_approx_eq!(c.x, plain.color.x * (s.ambient.x + plain.diffuse), 1e-5);
+    // Under the blocker, straight below it from light 0: in shadow, ambient only.
+    let p = Vec3::new(6.0, 0.0, 0.0);
+    let (c, sample, _) = t.trace_ray(eye, p - eye);
+    assert_eq!(sample.lights & 3, LIGHT_SHADOW, "blocked point is in shadow");
+    assert_vec_approx(c, plain.color * s.ambient, 1e-5);
+}
+
+#[test]
+fn opaque_shadows_are_hard_and_shadows_through_glass_soft() {
+    let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+    let plain = Material { specular: 0.0, ..matte() };
+    let lights = [light(Vec3::new(0.0, 4.0, 0.0))];
+    // Straight below the light's path: an opaque ball over x = -3, glass over x = 3.
+    let opaque = (sphere(Vec3::new(-1.5, 2.0, 0.0), 0.5), plain);
+    let s = scene(&[(floor, plain), opaque, (sphere(Vec3::new(1.5, 2.0, 0.0), 0.5), glass(1.5))], &lights);
+    let t = Tracer::new(&s, 8, 8);
+    let eye = Vec3::new(0.0, 1.0, -3.0);
+    let at = |x: f32| t.trace_ray(eye, Vec3::new(x, 0.0, 0.0) - eye).1;
+    let (dark, faint, open) = (at(-3.0), at(3.0), at(1.0));
+    assert_eq!((dark.lights & 3, faint.lights & 3, open.lights & 3), (LIGHT_SHADOW, LIGHT_SHADOW, LIGHT_LIT), "thesis light states");
+    assert_ne!(dark.detail, faint.detail, "opaque against glass shadow is a hard edge");
+    assert_eq!(faint.detail, open.detail, "a shadow through glass is no hard edge");
+    assert_ne!(faint.soft, open.soft, "but a soft one");
+}
+
+#[test]
+fn no_shadow_ray_where_a_light_cannot_show() {
+    // A plane without a diffuse term shows a light only in its highlight.
+    let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+    let shiny = Material { diffuse: 0.0, specular: 0.9, shininess: 120.0, ..matte() };
+    let lights = [light(Vec3::new(0.0, 4.0, 0.0))];
+    let blocker = (sphere(Vec3::new(3.0, 2.0, 0.0), 0.5), matte());
+    let eye = Vec3::new(0.0, 1.0, -3.0);
+    let open = Tracer::new(&scene(&[(floor, shiny)], &lights), 8, 8);
+    let blocked = Tracer::new(&scene(&[(floor, shiny), blocker], &lights), 8, 8);
+    // Far from the highlight and under the blocker: no shadow ray, and the
+    // colour of the unblocked scene.
+    let p = Vec3::new(6.0, 0.0, 0.0);
+    let (c, sample, stats) = blocked.trace_ray(eye, p - eye);
+    assert_eq!(stats.shadow, 0, "no shadow ray outside the specular cone");
+    assert_eq!(sample.lights & 3, LIGHT_LIT, "an invisible shadow is no feature");
+    assert_vec_approx(c, open.trace_ray(eye, p - eye).0, 1e-6);
+    // In the highlight (the mirror direction of the eye), the ray is traced.
+    let (_, sample, stats) = open.trace_ray(eye, Vec3::new(0.0, 0.0, -2.4) - eye);
+    assert_eq!(stats.shadow, 1);
+    assert_eq!(sample.lights & 3, LIGHT_HIGHLIGHT);
+}
+
+#[test]
+fn snell_law_and_index_one() {
+    let n = V3::<Portable>::splat(Vec3::Y);
+    for (i, eta) in [0.6f32, 1.0 / 1.5, 1.0, 1.33, 1.5, 2.4].into_iter().enumerate() {
+        for k in 0..40 {
+            let theta = k as f32 / 40.0 * 1.55;
+            let d = Vec3::new(theta.sin(), -theta.cos(), 0.0);
+            let (t, tir) = refract(V3::splat(d), n, Portable::splat(eta));
+            let sin_t = eta * theta.sin();
+            if sin_t < 0.999 {
+                assert_eq!(tir.bits() & 1, 0, "case {i}: eta {eta}, theta {theta}: no TIR expected");
+                let t = t.lane(0);
+                assert_approx_eq!(t.x, sin_t, 1e-5);
+                assert!(t.y < 0.0 && (t.length() - 1.0).abs() < 1e-5, "goes through, unit: {t}");
+                if eta == 1.0 {
+                    assert_vec_approx(t, d, 2e-6);
+                }
+            } else if sin_t > 1.001 {
+                assert_eq!(tir.bits() & 1, 1, "eta {eta}, theta {theta}: total internal reflection");
+            }
+        }
+    }
+}
+
+#[test]
+fn critical_angle_is_the_boundary() {
+    // Glass to air: sin(theta_c) = 1 / 1.5.
+    let eta = 1.5f32;
+    let theta_c = (1.0 / eta).asin();
+    let n = V3::<Portable>::splat(Vec3::Y);
+    let at = |theta: f32| refract(V3::splat(Vec3::new(theta.sin(), -theta.cos(), 0.0)), n, Portable::splat(eta));
+    assert_eq!(at(theta_c - 1e-3).1.bits() & 1, 0, "just under the critical angle refracts");
+    assert_eq!(at(theta_c + 1e-3).1.bits() & 1, 1, "just over it reflects totally");
+    // A microradian under it the refracted ray leaves almost along the
+    // surface: its cosine is about sqrt(2 eta cos(theta_c) · 1e-6) = 1.5e-3.
+    let (t, tir) = at(theta_c - 1e-6);
+    assert_eq!(tir.bits() & 1, 0, "a microradian under the critical angle refracts");
+    assert!(t.lane(0).y.abs() < 2e-3 && t.lane(0).y < 0.0, "grazing exit: {}", t.lane(0));
+}
+
+fn glass(ior: f32) -> Material {
+    Material { color: Vec3::ONE, ambient: 0.0, diffuse: 0.0, specular: 0.0, reflection: 0.0, refraction: 0.9, ior, ..Material::default() }
+}
+
+#[test]
+fn total_internal_reflection_inside_glass_until_the_depth_cap() {
+    let s = scene(&[(sphere(Vec3::ZERO, 1.0), glass(1.5))], &[]);
+    let t = Tracer::new(&s, 8, 8);
+    // From inside at height 0.9: every bounce meets the surface at 64 degrees
+    // from the normal, over the critical 41.8: it never leaves the sphere.
+    let (_, _, stats) = t.trace_ray(Vec3::new(0.0, 0.9, 0.0), Vec3::X);
+    assert_eq!(stats.refracted, 0, "no ray escapes");
+    assert_eq!(stats.reflected, MAX_DEPTH as u64, "one reflection per level down to MAX_DEPTH");
+    // Straight out from the centre: it leaves.
+    let (_, _, stats) = t.trace_ray(Vec3::ZERO, Vec3::X);
+    assert_eq!(stats.refracted, 1);
+}
+
+#[test]
+fn weight_threshold_stops_recursion_before_the_cap() {
+    // Mirror with reflection 0.3: 0.3^4 = 0.008 < MIN_RAY_WEIGHT, so at most
+    // 3 reflections, between two parallel mirrors that would bounce forever.
+    let mirror = Material { reflection: 0.3, ..matte() };
+    let wall = |x: f32| Shape::Plane { center: Vec3::new(x, 0.0, 0.0), normal: Vec3::X, size: Vec2::splat(100.0) };
+    let t = Tracer::new(&scene(&[(wall(-1.0), mirror), (wall(1.0), mirror)], &[]), 8, 8);
+    let (_, _, stats) = t.trace_ray(Vec3::ZERO, Vec3::new(1.0, 0.0, 0.01));
+    let expected = (1..).take_while(|&k| 0.3f32.powi(k) > MIN_RAY_WEIGHT).count() as u64;
+    assert_eq!((stats.reflected, expected), (3, 3));
+}
+
+#[test]
+fn nested_glass_uses_the_enclosing_medium() {
+    let s = scene(&[(sphere(Vec3::ZERO, 2.0), glass(1.5)), (sphere(Vec3::ZERO, 1.0), glass(1.33))], &[]);
+    let t = Tracer::new(&s, 8, 8);
+    let on_inner = V3::<Portable>::splat(Vec3::new(1.0, 0.0, 0.0));
+    let on_outer = V3::<Portable>::splat(Vec3::new(0.0, 2.0, 0.0));
+    let medium = |p, exclude: u32| t.medium_at(p, Portable::splat(exclude as f32)).to_array()[0];
+    assert_eq!(medium(on_inner, 1), 1.5, "outside the inner sphere is the outer glass");
+    assert_eq!(medium(on_outer, 0), 1.0, "outside the outer sphere is air");
+    assert_eq!(medium(V3::splat(Vec3::new(0.0, 0.5, 0.0)), 0), 1.33, "innermost sphere wins");
+    // A ray crossing into a sphere of the same index does not bend: same
+    // index inside and out gives eta = 1.
+    let same = scene(&[(sphere(Vec3::ZERO, 2.0), glass(1.5)), (sphere(Vec3::ZERO, 1.0), glass(1.5))], &[]);
+    let t = Tracer::new(&same, 8, 8);
+    assert_eq!(t.medium_at(on_inner, Portable::splat(1.0)).to_array()[0], 1.5);
+}
+
+#[test]
+fn degenerate_rays_give_finite_colours() {
+    let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+    let s = scene(&[(sphere(Vec3::ZERO, 1.0), glass(1.5)), (floor, matte())], &[light(Vec3::new(1.0, 3.0, -1.0))]);
+    let t = Tracer::new(&s, 8, 8);
+    for (o, d) in [
+        (Vec3::new(0.0, 0.5, -5.0), Vec3::ZERO),
+        (Vec3::new(0.0, 0.5, -5.0), Vec3::NAN),
+        (Vec3::NAN, Vec3::Z),
+        (Vec3::INFINITY, Vec3::Z),
+        (Vec3::new(0.0, 1.0, -5.0), Vec3::new(0.0, -1e-30, 1.0)),
+        (Vec3::new(0.0, 0.0, 0.0), Vec3::Y),
+    ] {
+        let (c, _, _) = t.trace_ray(o, d);
+        assert!(c.is_finite(), "origin {o}, dir {d}: colour {c}");
+    }
+}
+
+#[test]
+fn highlight_cosines_match_the_threshold() {
+    let (c, near) = highlight_cosines(0.5, 30.0);
+    // The engine's powf is within 1e-4 relative.
+    assert_approx_eq!(0.5 * c.powf(30.0), HIGHLIGHT_MIN, HIGHLIGHT_MIN * 1e-4);
+    let angle = c.acos() * HIGHLIGHT_NEAR as f32;
+    assert_approx_eq!(near, angle.cos(), 1e-5);
+    assert_eq!(highlight_cosines(0.0, 30.0), (2.0, 2.0), "no specular, no highlight");
+}
