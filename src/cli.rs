@@ -122,7 +122,7 @@ pub const DEFAULT_SIZE: (u32, u32) = (1280, 720);
 pub fn parse(args: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Command, String> {
     let mut args: Vec<_> = args.into_iter().collect();
     let sub = match args.first().and_then(|a| a.to_str()) {
-        Some(s @ ("render" | "scene" | "bench" | "play")) => Some(s.to_string()),
+        Some(s @ ("render" | "scene" | "bench")) => Some(s.to_string()),
         Some(s) if !s.starts_with('-') => return Err(format!("unknown command `{s}` (try `raytro --help`)")),
         _ => None,
     };

@@ -99,9 +99,6 @@ pub fn overlap(a: &[f32; 4], b: &[f32; 4]) -> bool {
     a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
 }
 
-impl CameraRays {
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

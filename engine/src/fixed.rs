@@ -18,7 +18,6 @@ impl<T: Copy + Default, const N: usize> List<T, N> {
     pub fn new() -> Self {
         List { items: [T::default(); N], len: 0 }
     }
-    pub const CAPACITY: usize = N;
     pub fn push(&mut self, v: T) -> Result<usize, Full> {
         if self.len == N {
             return Err(Full);
@@ -26,9 +25,6 @@ impl<T: Copy + Default, const N: usize> List<T, N> {
         self.items[self.len] = v;
         self.len += 1;
         Ok(self.len - 1)
-    }
-    pub fn clear(&mut self) {
-        self.len = 0;
     }
 }
 

@@ -195,7 +195,7 @@ mod tests {
 
     #[test]
     fn symbols_go_to_their_crate() {
-        assert_eq!(part_of("raytro_engine::tracer::trace_packet<raytro_engine::simd::Avx2>"), Part::Engine);
+        assert_eq!(part_of("raytro_engine::subdivision::render_band_in<raytro_engine::simd::sse::Sse>"), Part::Engine);
         assert_eq!(part_of("raytro_engine::font::GLYPHS"), Part::Font);
         assert_eq!(part_of("<raytro_engine::timeline::Timeline as core::fmt::Debug>::fmt"), Part::Engine);
         assert_eq!(part_of("raytro_64k::present"), Part::Presenter);
