@@ -1,7 +1,16 @@
 //! Ray–shape intersection for packets: spheres in the numerically stable form
 //! of Ray Tracing Gems ch. 7, bounded planes, a ball around all spheres that
-//! lets packets missing it skip them, and the origin offset of ch. 6 that
-//! keeps secondary rays from hitting their own surface.
+//! lets packets missing it skip them, and the origin offsets that keep
+//! secondary rays from hitting their own surface.
+//!
+//! Offsets (Ray Tracing Gems ch. 6, Wächter and Binder, "A Fast and Robust
+//! Method for Avoiding Self-Intersection", with the error bounds of pbrt-v4
+//! for re-projected sphere points): a secondary ray leaves from its hit point
+//! moved along the normal by the error bound of that point as it was
+//! computed. A sphere point re-projected in f32 as `c + n·r` is off by about
+//! ε·(|c| + r), whatever its own coordinates; one re-projected in f64 and
+//! rounded (spheres of at least [`WIDE_RADIUS`]) by half an ulp of each of its
+//! coordinates. Planes keep the chapter's steps in ulps of the point.
 
 use crate::simd::{Mask, Real, LANES};
 use crate::vec::{Ray, V3};
@@ -148,12 +157,53 @@ pub fn hit_rect<R: Real>(ray: &Ray<R>, rect: &Rect) -> (R, R::M) {
 
 /// A sphere hit point moved onto the surface, and the outward unit normal.
 /// `origin + t·dir` carries an error of the order of ε·(|origin| + t); after
-/// re-projection it is of the order of ε·(|center| + radius), which is what
-/// the offset of [`offset_origin`] (in ulps of the point) is sized for.
+/// re-projection it is within [`sphere_point_error`] of the surface.
 #[inline(always)]
 pub fn onto_sphere<R: Real>(p: V3<R>, center: V3<R>, radius: R) -> (V3<R>, V3<R>) {
     let n = (p - center).normalize();
     (center + n * radius, n)
+}
+
+/// Bound on the error of [`onto_sphere`]'s points, in units of
+/// `|n|·|c| + |n|₁·r`: the normalisation, the product by the radius and the
+/// sum with the centre leave about 10 u (u = 2⁻²⁴), and the new ray's own
+/// intersection test about 3 u·r. Twice their sum also covers the rounding
+/// of the moved origin. The property test over radii 1e-3 to 1e7 and points
+/// up to 1e5 from the origin (`tests/numerics.rs`) finds self-hits with 2 u
+/// and none with 4 u.
+const SPHERE_GAMMA: f32 = 32.0 / 16_777_216.0;
+
+/// How far along the unit normal `n` a point of [`onto_sphere`] on the sphere
+/// `(center, radius)` may lie off the surface: γ·(|n|·|c| + |n|₁·r), pbrt-v4's
+/// bound for re-projected sphere points with the centre's magnitude added.
+#[inline(always)]
+pub fn sphere_point_error<R: Real>(center: V3<R>, radius: R, n: V3<R>) -> R {
+    let a = V3::new(n.x.abs(), n.y.abs(), n.z.abs());
+    let c = V3::new(center.x.abs(), center.y.abs(), center.z.abs());
+    (a.dot(c) + (a.x + a.y + a.z) * radius) * R::splat(SPHERE_GAMMA)
+}
+
+/// Bound on the error of [`onto_sphere_wide`]'s points relative to their
+/// own coordinates: half an ulp from the rounding to f32 and half an ulp for
+/// the rounding of the moved origin, with a margin of four.
+const WIDE_GAMMA: f64 = 4.0 / 8_388_608.0;
+/// The f64 part of that error, relative to `|c| + r`: the re-projection and
+/// the f64 intersection test leave a few ulps of f64.
+const WIDE_GAMMA_F64: f64 = 64.0 / 9_007_199_254_740_992.0;
+
+/// A hit point on a sphere of at least [`WIDE_RADIUS`] re-projected in f64:
+/// the point (f64, to round and to take texture coordinates from), the
+/// outward unit normal, and the bound of [`sphere_point_error`] for the point
+/// rounded to f32, along the normal.
+#[inline(always)]
+pub fn onto_sphere_wide(p: Vec3, center: DVec3, radius: f64) -> (DVec3, Vec3, f32) {
+    let v = p.as_dvec3() - center;
+    let n = v * (1.0 / libm::sqrt(v.length_squared()));
+    let q = center + n * radius;
+    let a = n.abs();
+    let rounded = q.as_vec3().as_dvec3().abs();
+    let error = a.dot(rounded) * WIDE_GAMMA + (a.dot(center.abs()) + (a.x + a.y + a.z) * radius) * WIDE_GAMMA_F64;
+    (q, n.as_vec3(), error as f32)
 }
 
 /// A plane hit point moved onto the plane through `center` with unit `normal`.
@@ -162,22 +212,24 @@ pub fn onto_plane<R: Real>(p: V3<R>, center: V3<R>, normal: V3<R>) -> V3<R> {
     p - normal * (p - center).dot(normal)
 }
 
-/// Offsets of Ray Tracing Gems ch. 6, "A Fast and Robust Method for Avoiding
-/// Self-Intersection": near the origin a fixed float step, elsewhere a step in
-/// units in the last place, so it scales with the magnitude of the point.
-/// The chapter's 256 ulps push refracted rays right through unit spheres at
-/// 1e5 from the origin; with re-projected hit points (`onto_sphere`), 64 ulps
-/// leave no self-hit at 0, 1e4 and 1e5 while 32 still do at 0
-/// (`tests/numerics.rs`, `secondary_rays_never_hit_their_own_surface`).
+/// Steps of Ray Tracing Gems ch. 6 for plane points: near the origin a fixed
+/// float step, elsewhere a step in units in the last place, so it scales with
+/// the magnitude of the point. 64 ulps leave no self-hit at 0, 1e4 and 1e5
+/// while 32 still do at 0 (`tests/numerics.rs`,
+/// `secondary_rays_never_hit_their_own_surface`).
 const OFFSET_ORIGIN: f32 = 1.0 / 32.0;
 const OFFSET_FLOAT_SCALE: f32 = 1.0 / 65536.0;
 const OFFSET_INT_SCALE: f32 = 64.0;
 
 /// Moves surface points `p` off their surface along the unit normal `n`
-/// (which must point to the side the new ray leaves to).
+/// (which must point to the side the new ray leaves to): by `error`, the
+/// bound on the point's distance from the surface along `n`, where it is
+/// positive ([`sphere_point_error`], [`onto_sphere_wide`]); by the steps of
+/// ch. 6 in ulps of the point where it is 0 (planes).
 #[inline(always)]
-pub fn offset_origin<R: Real>(p: V3<R>, n: V3<R>) -> V3<R> {
-    V3::new(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z))
+pub fn offset_origin<R: Real>(p: V3<R>, n: V3<R>, error: R) -> V3<R> {
+    let by_ulps = V3::new(offset_axis(p.x, n.x), offset_axis(p.y, n.y), offset_axis(p.z, n.z));
+    V3::select(error.gt(R::splat(0.0)), p + n * error, by_ulps)
 }
 
 // A function, not a closure: closures do not reliably inline into the
@@ -246,7 +298,7 @@ mod tests {
     #[test]
     fn offset_moves_to_the_normal_side() {
         for p in [Vec3::ZERO, Vec3::splat(1e-3), Vec3::splat(1.0), Vec3::splat(-1e5)] {
-            let o = offset_origin(V3::<Portable>::splat(p), V3::splat(Vec3::Y)).lane(0);
+            let o = offset_origin(V3::<Portable>::splat(p), V3::splat(Vec3::Y), Portable::splat(0.0)).lane(0);
             assert!(o.y > p.y, "offset of {p} went to {o}");
             assert_eq!((o.x, o.z), (p.x, p.z), "only the normal's axes move");
         }

@@ -1,11 +1,14 @@
 //! Numerical hard cases of the intersection code, checked against f64
 //! references on the same f32 inputs: tangent rays, far and huge spheres,
-//! parallel and grazing planes, self-intersection of secondary rays when the
-//! whole scene is far from the origin. Every tolerance is stated where it is
-//! used, and failures print the numbers.
+//! parallel and grazing planes, self-intersection of secondary rays on
+//! spheres of every radius and at every distance from the origin, and the
+//! shadow term of big lit ground spheres. Every tolerance is stated where it
+//! is used, and failures print the numbers.
 
 use raytro_engine::glam::{DVec3, Vec3};
-use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, Rect};
+use raytro_engine::scene::{Camera, Light, Material, Object, Scene, Shape};
+use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, onto_sphere_wide, sphere_point_error, Rect, WIDE_RADIUS};
+use raytro_engine::tracer::{refract, Tracer, LIGHT_LIT};
 use raytro_engine::simd::{Bits, Mask, Portable, Real};
 use raytro_engine::test_support::Rng;
 use raytro_engine::vec::{Ray, V3};
@@ -200,7 +203,8 @@ fn self_hits(shift: f64, seed: u64) -> (usize, usize) {
         tried += 1;
         // Shadow ray and reflected ray: leave on the normal's side, must not
         // hit the sphere at all (it is convex).
-        let out = offset_origin(V3::<Portable>::splat(p), V3::splat(n)).lane(0);
+        let error = sphere_point_error(V3::splat(cf), Portable::splat(r as f32), V3::splat(n));
+        let out = offset_origin(V3::<Portable>::splat(p), V3::splat(n), error).lane(0);
         let to_light = (n + rng.direction().as_vec3() * 0.9).normalize();
         let to_light = if to_light.dot(n) <= 0.0 { n } else { to_light };
         let reflected = d - n * 2.0 * d.dot(n);
@@ -218,7 +222,7 @@ fn self_hits(shift: f64, seed: u64) -> (usize, usize) {
         }
         // Refracted ray: enters through the surface, must reach the far side
         // (at least half the f64 chord), not the near side again.
-        let inward = offset_origin(V3::<Portable>::splat(p), V3::splat(-n)).lane(0);
+        let inward = offset_origin(V3::<Portable>::splat(p), V3::splat(-n), error).lane(0);
         let into = (d * 0.8 - n * 0.6).normalize();
         let chord = sphere_f64(p, into, c, r).unwrap_or(0.0);
         match first(hit_sphere(&ray(inward, into), cf, r2)) {
@@ -234,7 +238,7 @@ fn self_hits(shift: f64, seed: u64) -> (usize, usize) {
         let from = rect.center + Vec3::new(rng.range(-3.0, 3.0) as f32, rng.range(1.0, 5.0) as f32, rng.range(-3.0, 3.0) as f32);
         if let Some(t) = first(hit_rect(&ray(from, down), &rect)) {
             let hit = onto_plane(V3::<Portable>::splat(from + down * t), V3::splat(rect.center), V3::splat(Vec3::Y));
-            let q = offset_origin(hit, V3::splat(Vec3::Y)).lane(0);
+            let q = offset_origin(hit, V3::splat(Vec3::Y), Portable::splat(0.0)).lane(0);
             let up = Vec3::new(down.x, -down.y, down.z);
             if let Some(t2) = first(hit_rect(&ray(q, up), &rect)) {
                 bad += 1;
@@ -351,4 +355,226 @@ fn property_the_bounding_ball_never_culls_a_hit_or_a_shadow() {
     }
     // Both kinds of case must occur often for the test to mean anything.
     assert!(hits > 10_000 && crossings > 10_000, "{hits} hits, {crossings} crossings");
+}
+
+/// A sphere of the scene as the tracer holds it: f32 centre and radius, in
+/// f64 when the radius is at least [`WIDE_RADIUS`].
+#[derive(Clone, Copy, Debug)]
+struct Ball32 {
+    c: Vec3,
+    r: f32,
+}
+
+impl Ball32 {
+    fn wide(&self) -> bool {
+        self.r >= WIDE_RADIUS
+    }
+    /// The tracer's hit distance along a ray.
+    fn hit(&self, o: Vec3, d: Vec3) -> Option<f32> {
+        if self.wide() {
+            first(hit_sphere_wide(&ray(o, d), self.c.as_dvec3(), self.r as f64))
+        } else {
+            first(hit_sphere(&ray(o, d), self.c, self.r * self.r))
+        }
+    }
+    /// The tracer's shadow test: the segment to `t_max` meets the sphere.
+    fn blocks(&self, o: Vec3, d: Vec3, t_max: f32) -> bool {
+        if self.wide() {
+            self.hit(o, d).is_some_and(|t| t < t_max)
+        } else {
+            crosses_sphere(&ray(o, d), self.c, self.r * self.r, Portable::splat(t_max)).bits() & 1 != 0
+        }
+    }
+    /// The surface point the tracer shades for a hit at `t` along `o + t·d`:
+    /// re-projected, with its outward normal and the bound of its distance
+    /// from the surface along the normal.
+    fn surface(&self, o: Vec3, d: Vec3, t: f32) -> (Vec3, Vec3, Portable) {
+        let hit = o + d * t;
+        if self.wide() {
+            let (q, n, error) = onto_sphere_wide(hit, self.c.as_dvec3(), self.r as f64);
+            (q.as_vec3(), n, Portable::splat(error))
+        } else {
+            // The tracer keeps 1 / radius and takes its reciprocal.
+            let radius = Portable::splat(1.0 / (1.0 / self.r));
+            let (p, n) = onto_sphere(V3::<Portable>::splat(hit), V3::splat(self.c), radius);
+            (p.lane(0), n.lane(0), sphere_point_error(V3::splat(self.c), radius, n))
+        }
+    }
+    /// Distance of `p` from the centre, exactly (in f64, from f32 inputs).
+    fn distance(&self, p: Vec3) -> f64 {
+        (p.as_dvec3() - self.c.as_dvec3()).length()
+    }
+}
+
+/// Counts of the property test below, by kind of failure.
+#[derive(Debug, Default)]
+struct Leaving {
+    points: usize,
+    wide: usize,
+    shadow: usize,
+    reflected: usize,
+    refracted: usize,
+    /// Offset origins on the wrong side of the exact surface.
+    wrong_side: usize,
+    /// Shadow, reflected or refracted rays that hit the sphere they leave
+    /// where the exact geometry says they do not, or much too early.
+    self_hits: usize,
+}
+
+/// Secondary rays from seeded hit points on spheres of radius `10^radius_exp`
+/// (exponent range) centred `10^distance_exp` from the origin.
+fn leaving_rays(seed: u64, n: usize, radius_exp: (f64, f64), distance_exp: (f64, f64)) -> Leaving {
+    let mut rng = Rng(seed);
+    let mut k = Leaving::default();
+    for _ in 0..n {
+        let r = 10f64.powf(rng.range(radius_exp.0, radius_exp.1));
+        let distance = if rng.unit() < 0.1 { 0.0 } else { 10f64.powf(rng.range(distance_exp.0, distance_exp.1)) };
+        let at = rng.direction() * distance;
+        // An eye above the surface: at a height relative to the radius, or
+        // (for grounds) of 0.01 to 100 units.
+        let height = if rng.unit() < 0.5 { r * 10f64.powf(rng.range(-4.0, 1.0)) } else { 10f64.powf(rng.range(-2.0, 2.0)) };
+        let (ball, eye, aim) = if rng.unit() < 0.5 {
+            // The centre `distance` from the origin, seen from anywhere.
+            let c = at.as_vec3().as_dvec3();
+            (Ball32 { c: c.as_vec3(), r: r as f32 }, c + rng.direction() * (r + height), c + rng.direction() * r * 0.9)
+        } else {
+            // A ground: its surface `distance` from the origin, seen from
+            // above that point, looking down at up to 70 degrees off the normal.
+            let up = rng.direction();
+            let c = (at - up * r).as_vec3().as_dvec3();
+            let side = (rng.direction() - up * rng.direction().dot(up)).normalize_or_zero() * rng.range(0.0, 2.7);
+            (Ball32 { c: c.as_vec3(), r: r as f32 }, at + (up + side) * height, at)
+        };
+        let (c, r) = (ball.c.as_dvec3(), ball.r as f64);
+        let (eye, aim) = (eye.as_vec3(), aim.as_vec3());
+        let d = (aim - eye).normalize();
+        if ball.distance(eye) <= r || !d.is_finite() {
+            continue;
+        }
+        let Some(t) = ball.hit(eye, d) else { continue };
+        let (p, n, error) = ball.surface(eye, d, t);
+        k.points += 1;
+        k.wide += ball.wide() as usize;
+        let mut self_hit = |what: &str, o: Vec3, dir: Vec3, got: f32| {
+            k.self_hits += 1;
+            if k.self_hits <= 10 {
+                eprintln!("{what} self-hit: sphere {ball:?}, from {o} along {dir} at t = {got} (point {p}, error bound {})", error.0[0]);
+            }
+        };
+        let outward = offset_origin(V3::splat(p), V3::splat(n), error).lane(0);
+        if ball.distance(outward) <= r {
+            k.wrong_side += 1;
+        }
+        // A shadow ray to a light 1e-2 to 1e8 away in the hemisphere of n.
+        let l = (n + rng.direction().as_vec3() * 0.95).normalize();
+        if l.dot(n) > 0.01 && sphere_f64(outward, l, c, r).is_none() {
+            k.shadow += 1;
+            let t_max = 10f64.powf(rng.range(-2.0, 8.0)) as f32;
+            if ball.blocks(outward, l, t_max) {
+                self_hit("shadow", outward, l, t_max);
+            } else if let Some(t) = ball.hit(outward, l) {
+                self_hit("shadow ray", outward, l, t);
+            }
+        }
+        // The reflected ray, as the tracer mirrors it.
+        let reflected = V3::<Portable>::splat(d).reflect(V3::splat(n)).lane(0);
+        if sphere_f64(outward, reflected, c, r).is_none() {
+            k.reflected += 1;
+            if let Some(t) = ball.hit(outward, reflected) {
+                self_hit("reflected", outward, reflected, t);
+            }
+        }
+        // The refracted ray into the sphere: it must reach the far side.
+        let eta = rng.range(0.4, 0.95) as f32;
+        let (into, _) = refract(V3::<Portable>::splat(d), V3::splat(n), Portable::splat(eta));
+        let into = into.lane(0);
+        let inward = offset_origin(V3::splat(p), V3::splat(-n), error).lane(0);
+        // Where the bound is a good part of the radius, f32 cannot hold a
+        // point inside the sphere near its surface: there, only no early hit.
+        let resolved = (error.0[0] as f64) < 0.01 * r;
+        if resolved && ball.distance(inward) >= r {
+            k.wrong_side += 1;
+        }
+        if let Some(chord) = sphere_f64(inward, into, c, r) {
+            k.refracted += 1;
+            match ball.hit(inward, into) {
+                Some(t) if t as f64 >= 0.5 * chord => {}
+                None if !resolved => {}
+                got => self_hit("refracted", inward, into, got.unwrap_or(f32::NAN)),
+            }
+        }
+    }
+    k
+}
+
+#[test]
+fn property_secondary_rays_leave_spheres_of_every_size_at_every_distance() {
+    // Radii 1e-3 to 1e7 (both sides of WIDE_RADIUS), centres 1e-3 to 1e5 from
+    // the origin (and at it), random directions. Exact: no self-hit at all.
+    for (seed, radii, distances) in [(0x5eed_0010, (-3.0, 7.0), (-3.0, 5.0)), (0x5eed_0011, (0.0, 3.0), (-3.0, 5.0)), (0x5eed_0012, (3.0, 7.0), (-3.0, 5.0))] {
+        let n = 30_000;
+        let k = leaving_rays(seed, n, radii, distances);
+        eprintln!("radii 1e{} to 1e{}: {k:?}", radii.0, radii.1);
+        assert!(k.points > n / 2 && k.shadow > n / 4 && k.reflected > n / 4 && k.refracted > n / 4, "too few cases: {k:?}");
+        if radii.1 > 3.1 {
+            assert!(k.wide > k.points / 5, "too few huge spheres: {k:?}");
+        }
+        assert_eq!((k.wrong_side, k.self_hits), (0, 0), "radii 1e{} to 1e{}: {k:?}", radii.0, radii.1);
+    }
+}
+
+fn ground_scene(radius: f32, shift: Vec3, light: Vec3, eye: Vec3) -> Scene {
+    let mut s = Scene { ambient: Vec3::splat(0.2), camera: Camera { eye, target: shift, ..Camera::default() }, ..Scene::default() };
+    let ground = Material { color: Vec3::new(0.8, 0.6, 0.4), ambient: 1.0, diffuse: 0.7, specular: 0.0, ..Material::default() };
+    s.materials.push(ground).unwrap();
+    s.objects.push(Object { shape: Shape::Sphere { center: shift - Vec3::Y * radius, radius }, material: 0 }).unwrap();
+    s.lights.push(Light { position: light, color: Vec3::ONE, radius: 0.1 }).unwrap();
+    s
+}
+
+#[test]
+fn big_lit_ground_spheres_are_lit_where_the_light_sees_them() {
+    // A ground sphere whose top is at `shift`, a light 10 units above it and a
+    // viewer 3 units up: every ground point seen within 8 units of the top
+    // faces the light and nothing is between them, so it is lit, with the
+    // diffuse term of the f64 geometry (no self-shadowing, no acne).
+    let mut rng = Rng(0x5eed_0020);
+    for radius in [1.5f32, 8.0, 50.0, 400.0, 1000.0, 5000.0, 6.4e6] {
+        for shift in [Vec3::ZERO, Vec3::new(1e3, 0.0, -2e3), Vec3::new(-3e4, 1e4, 5e4)] {
+            let light = shift + Vec3::new(2.0, 10.0, -1.0);
+            let eye = shift + Vec3::new(0.0, 3.0, -6.0);
+            let scene = ground_scene(radius, shift, light, eye);
+            let m = scene.materials[0];
+            let tracer = Tracer::new(&scene, 8, 8);
+            let center = shift.as_dvec3() - DVec3::Y * radius as f64;
+            let mut shadowed = 0;
+            let tries = 400;
+            for _ in 0..tries {
+                // A point on the sphere within 8 units of its top (at most a
+                // quarter of the way round on the smaller ones).
+                let a = rng.range(0.0, std::f64::consts::TAU);
+                let arc = rng.range(0.0, (8.0 / radius as f64).min(0.5));
+                let n = DVec3::new(arc.sin() * a.cos(), arc.cos(), arc.sin() * a.sin());
+                let dir = (center + n * radius as f64 - eye.as_dvec3()).as_vec3();
+                let (color, sample, _) = tracer.trace_ray(eye, dir);
+                // The point the ray sees first, in f64.
+                let Some(t) = sphere_f64(eye, dir, center, radius as f64) else { continue };
+                let target = eye.as_dvec3() + dir.as_dvec3().normalize() * t;
+                let n = (target - center).normalize();
+                let l = (light.as_dvec3() - target).normalize();
+                let n_dot_l = n.dot(l);
+                if n_dot_l < 0.05 {
+                    continue;
+                }
+                let want = (m.color * (scene.ambient.x * m.ambient + m.diffuse * n_dot_l as f32)).as_dvec3();
+                if sample.lights & 3 != LIGHT_LIT || (color.as_dvec3() - want).abs().max_element() > 2e-3 {
+                    shadowed += 1;
+                    if shadowed <= 5 {
+                        eprintln!("radius {radius}, top at {shift}: point {target} is {color}, lit it is {want} (light state {})", sample.lights & 3);
+                    }
+                }
+            }
+            assert_eq!(shadowed, 0, "radius {radius}, top at {shift}: {shadowed} of {tries} lit points shadowed or off");
+        }
+    }
 }

@@ -27,6 +27,10 @@ pub(super) struct SphereData {
 pub(super) struct WideSphereData {
     pub(super) center: DVec3,
     pub(super) radius: f64,
+    /// Where its texture coordinates are taken from: the centre moved by
+    /// whole pairs of checker cells to near the eye, so that they stay small
+    /// and precise in f32 where the sphere is seen up close.
+    pub(super) texture_origin: DVec3,
     pub(super) id: u32,
     pub(super) transmit: f32,
 }
@@ -173,7 +177,8 @@ impl Tracer {
                 let screen = self.camera.screen_bounds(cube(center, radius));
                 let d = SphereData { center, radius_sq: radius * radius, screen, id, transmit: s.refraction };
                 if radius >= WIDE_RADIUS {
-                    let wide = WideSphereData { center: center.as_dvec3(), radius: radius as f64, id, transmit: s.refraction };
+                    let texture_origin = checker_origin(center.as_dvec3(), self.camera.eye.as_dvec3(), s.inv_scale);
+                    let wide = WideSphereData { center: center.as_dvec3(), radius: radius as f64, texture_origin, id, transmit: s.refraction };
                     let _ = self.wide_spheres.push(wide);
                 } else {
                     let _ = self.spheres.push(d);
@@ -194,4 +199,17 @@ impl Tracer {
         }
         s
     }
+}
+
+/// The centre of a sphere moved by whole pairs of checker cells (of
+/// `1 / inv_scale` along each axis) to the nearest such point to `eye`: the
+/// checker's parity is the same from there, and its coordinates are small
+/// where the sphere is seen up close.
+fn checker_origin(center: DVec3, eye: DVec3, inv_scale: f32) -> DVec3 {
+    if inv_scale <= 0.0 {
+        return center;
+    }
+    let pair = 2.0 / inv_scale as f64;
+    let k = ((eye - center) / pair).round();
+    center + k * pair
 }

@@ -8,7 +8,7 @@ use super::{Node, Stats, Tracer, MAX_DEPTH, MIN_RAY_WEIGHT};
 use crate::features::{checker_cell, LightBits, RayKind, Trail};
 use crate::scene::{light_id, MAX_OBJECTS};
 use crate::features::MISS_ID;
-use crate::shapes::{offset_origin, onto_plane, onto_sphere, WIDE_RADIUS};
+use crate::shapes::{offset_origin, onto_plane, onto_sphere, onto_sphere_wide, sphere_point_error, WIDE_RADIUS};
 use crate::simd::{pow01, Mask, Real, LANES};
 use crate::vec::{Ray, V3};
 use glam::Vec3;
@@ -47,6 +47,9 @@ struct Hit<'a, R: Real> {
     p: V3<R>,
     /// The normal, facing against the ray.
     n: V3<R>,
+    /// Bound of the point's distance from its surface along the normal (0 on
+    /// planes: offsets in ulps of the point).
+    error: R,
     /// Lanes leaving a sphere from inside.
     inside: R::M,
     is_sphere: R::M,
@@ -87,7 +90,7 @@ impl Tracer {
         }
         let hit = self.surface_at(ray, t, id, id_lanes, surface);
         // Shadow and reflected rays leave from the same point off the surface.
-        let outward = offset_origin(hit.p, hit.n);
+        let outward = offset_origin(hit.p, hit.n, hit.error);
         let lit = self.lighting::<R, SIG>(ray, &hit, outward, stats);
         let local = V3::select(surface, hit.base.mul_v(lit.base_factor) + lit.specular, local);
         *color = *color + local * weight;
@@ -136,22 +139,26 @@ impl Tracer {
         let inv_radius = lanes.scalar::<R>(|s| s.inv_radius);
         let is_sphere = inv_radius.gt(zero);
         let plane_n = lanes.vector::<R>(|s| s.normal);
-        // Hit points re-projected onto their surface, so that the offset of
-        // secondary rays can be in ulps of the point. Huge spheres keep
-        // `o + t·d`: their centre is too far away to project from in f32.
+        // Hit points re-projected onto their surface, with the bound of their
+        // distance from it that the offset of secondary rays follows (0 on
+        // planes: offsets in ulps of the point). Huge spheres are projected
+        // in f64: their centre is too far away to project from in f32.
         let hit = ray.at(t);
-        let (on_sphere, sphere_n) = onto_sphere(hit, center, inv_radius.recip());
-        let projectable = inv_radius.gt(R::splat(1.0 / WIDE_RADIUS));
-        let p = V3::select(is_sphere, V3::select(projectable, on_sphere, hit), onto_plane(hit, center, plane_n));
+        let radius = inv_radius.recip();
+        let (on_sphere, sphere_n) = onto_sphere(hit, center, radius);
+        let p = V3::select(is_sphere, on_sphere, onto_plane(hit, center, plane_n));
         let from_center = p - center;
         let (u, v) = (lanes.vector::<R>(|s| s.u), lanes.vector::<R>(|s| s.v));
-        let geometric_n = V3::select(is_sphere, V3::select(projectable, sphere_n, from_center * inv_radius), plane_n);
+        let geometric_n = V3::select(is_sphere, sphere_n, plane_n);
+        let error = R::select(is_sphere, sphere_point_error(center, radius, sphere_n), zero);
+        // Texture: a checker in plane coordinates or in sphere-local space.
+        let local_p = V3::select(is_sphere, from_center, V3::new(from_center.dot(u), from_center.dot(v), zero));
+        let wide = is_sphere & !inv_radius.gt(R::splat(1.0 / WIDE_RADIUS));
+        let (p, geometric_n, local_p, error) = if wide.any() { self.onto_wide(hit, id_lanes, wide, (p, geometric_n, local_p, error)) } else { (p, geometric_n, local_p, error) };
         // Face the normal against the ray; for spheres, facing away = inside.
         let inside = geometric_n.dot(ray.dir).gt(zero);
         let n = V3::select(inside, -geometric_n, geometric_n);
 
-        // Texture: a checker in plane coordinates or in sphere-local space.
-        let local_p = V3::select(is_sphere, from_center, V3::new(from_center.dot(u), from_center.dot(v), zero));
         let inv_scale = lanes.scalar::<R>(|s| s.inv_scale);
         let textured = surface & inv_scale.gt(zero);
         let base_a = lanes.vector::<R>(|s| s.color);
@@ -162,7 +169,25 @@ impl Tracer {
         } else {
             (base_a, None)
         };
-        Hit { lanes, surface, p, n, inside, is_sphere, local_p, base, textured, cells }
+        Hit { lanes, surface, p, n, error, inside, is_sphere, local_p, base, textured, cells }
+    }
+
+    /// The hit point, normal, texture coordinates and error bound of the f32
+    /// path with those of [`onto_sphere_wide`] in the `wide` lanes, lane by
+    /// lane in f64, the texture coordinates taken from the texture origin.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn onto_wide<R: Real>(&self, hit: V3<R>, id_lanes: [u32; LANES], wide: R::M, f32_path: (V3<R>, V3<R>, V3<R>, R)) -> (V3<R>, V3<R>, V3<R>, R) {
+        let (mut p, mut n, mut local) = ([Vec3::ZERO; LANES], [Vec3::ZERO; LANES], [Vec3::ZERO; LANES]);
+        let mut error = [0.0; LANES];
+        for i in 0..LANES {
+            let Some(s) = self.wide_spheres.iter().find(|s| s.id == id_lanes[i]) else { continue };
+            let (q, normal, e) = onto_sphere_wide(hit.lane(i), s.center, s.radius);
+            (p[i], n[i], local[i], error[i]) = (q.as_vec3(), normal, (q - s.texture_origin).as_vec3(), e);
+        }
+        let (fp, fn_, fl, fe) = f32_path;
+        let lanes = |v: [Vec3; LANES]| V3::gather(|i| v[i]);
+        (V3::select(wide, lanes(p), fp), V3::select(wide, lanes(n), fn_), V3::select(wide, lanes(local), fl), R::select(wide, R::from_array(error), fe))
     }
 
     /// Phong shading of `hit` by every light, with a shadow ray from
@@ -239,7 +264,7 @@ impl Tracer {
         if m_t.any() {
             stats.refracted += m_t.bits().count_ones() as u64;
             let dir = V3::select(hit.is_sphere, refracted, ray.dir);
-            let ray = Ray { origin: offset_origin(hit.p, -n), dir };
+            let ray = Ray { origin: offset_origin(hit.p, -n, hit.error), dir };
             children[0] = Some(Node { ray, active: m_t, weight: w_t, depth: node.depth + 1, kind: RayKind::Refracted });
         }
         let w_r = weight * mirror_weight;
