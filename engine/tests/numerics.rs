@@ -8,7 +8,8 @@
 use raytro_engine::glam::{DVec3, Vec3};
 use raytro_engine::scene::{Camera, Light, Material, Object, Scene, Shape};
 use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball, offset_origin, onto_plane, onto_sphere, onto_sphere_wide, sphere_point_error, Rect, WIDE_RADIUS};
-use raytro_engine::tracer::{refract, Tracer, LIGHT_LIT};
+use raytro_engine::features::LIGHT_LIT;
+use raytro_engine::tracer::{refract, Tracer};
 use raytro_engine::simd::{Bits, Mask, Portable, Real};
 use raytro_engine::test_support::Rng;
 use raytro_engine::vec::{Ray, V3};
