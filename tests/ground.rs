@@ -5,13 +5,11 @@
 //! must be close to it (PSNR floors) and the same on every instruction set.
 
 use raytro::engine::color::encode;
-use raytro::engine::fixed::List;
 use raytro::engine::frame::Frame;
 use raytro::engine::glam::{DVec3, Vec3};
 use raytro::engine::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
 use raytro::engine::simd::{Portable, Real};
 use raytro::engine::subdivision::Settings;
-use raytro::engine::timeline::Moment;
 use raytro::engine::tracer::{MAX_DEPTH, MIN_RAY_WEIGHT};
 use raytro::engine::Isa;
 use raytro::{image, render};
@@ -51,8 +49,7 @@ fn ground(radius: f32, eye: Vec3, target: Vec3) -> Scene {
 
 /// The engine's frame: every pixel traced (`square` 1) or adaptive.
 fn engine(scene: &Scene, settings: &Settings) -> Vec<u32> {
-    let moment = Moment { t: 0.0, shot: None, shot_time: 0.0, scene: scene.clone(), texts: List::new() };
-    let frame = Frame::new(&moment, W, H);
+    let frame = Frame::new(scene, &[], W, H);
     let mut out = vec![0; (W * H) as usize];
     if settings.square == 1 {
         render::render_reference(&frame, settings, &mut out);
