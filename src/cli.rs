@@ -4,7 +4,7 @@
 
 use lexopt::{Arg, Parser};
 use raytro_engine::frame::MAX_SIDE;
-use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, MAX_SQUARE};
+use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
 use std::path::PathBuf;
 
 pub const USAGE: &str = "\
@@ -40,6 +40,7 @@ RENDER OPTIONS:
     --size WxH          image size [default: 1280x720]
     --out PATH          PNG file, or a directory for --from/--to (frame_00000.png ...)
     --square N          adaptive square size [default: 8]
+    --quality N         quality rung, 0 (the default) to 9 (cheapest); sets the square
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta
@@ -94,6 +95,8 @@ pub struct Render {
     pub size: (u32, u32),
     pub out: PathBuf,
     pub square: u32,
+    /// A rung of the engine's quality ladder, which sets the square too.
+    pub quality: Option<u32>,
     pub rule: Rule,
     pub reference: bool,
     /// Paint the traced points instead of their colour.
@@ -203,6 +206,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
         size: DEFAULT_SIZE,
         out: PathBuf::new(),
         square: DEFAULT_SQUARE,
+        quality: None,
         rule: Rule::Improved,
         reference: false,
         points: false,
@@ -223,11 +227,15 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--size" => r.size = size(p)?,
             "--out" => out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
             "--square" => r.square = count(p, "--square", 1, MAX_SQUARE)?,
+            "--quality" => r.quality = Some(count(p, "--quality", 0, LADDER.len() as u32 - 1)?),
             "--rule" => r.rule = rule(p)?,
             "--reference" => r.reference = true,
             "--points" => r.points = true,
             other => return Err(unexpected(other)),
         }
+    }
+    if r.quality.is_some() && r.square != DEFAULT_SQUARE {
+        return Err("--quality sets the square size; give it or --square, not both".into());
     }
     r.out = out.ok_or("render needs --out PATH (a PNG file, or a directory with --from/--to)")?;
     if r.points && r.reference {
@@ -385,7 +393,9 @@ mod tests {
         let Command::Render(r) = run(&["render", "--from", "1", "--to", "2", "--rate", "10", "--out", "d/"]).unwrap() else { panic!() };
         assert_eq!(r.times, Times::Range(1.0, 2.0, 10.0));
         let Command::Render(r) = run(&["render", "--time", "4", "--out", "f.png", "--square", "1"]).unwrap() else { panic!() };
-        assert_eq!((r.times, r.square), (Times::One(4.0), 1));
+        assert_eq!((r.times, r.square, r.quality), (Times::One(4.0), 1, None));
+        let Command::Render(r) = run(&["render", "--out", "f.png", "--quality", "2"]).unwrap() else { panic!() };
+        assert_eq!(r.quality, Some(2));
     }
 
     #[test]
@@ -403,6 +413,8 @@ mod tests {
             (&["render", "--out", "x.png", "--time", "1", "--from", "0", "--to", "2"], "not both"),
             (&["render", "--out", "d", "--from", "3", "--to", "2"], "before"),
             (&["render", "--out", "x.png", "--points", "--reference"], "--reference traces every pixel"),
+            (&["render", "--out", "x.png", "--quality", "100"], "--quality: expected a whole number from 0"),
+            (&["render", "--out", "x.png", "--quality", "1", "--square", "4"], "not both"),
             (&["frobnicate"], "unknown command"),
             (&["--size"], "needs a value"),
         ] {

@@ -4,7 +4,7 @@
 
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
-use raytro::engine::subdivision::Settings;
+use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::{bench, image, intro, player, render, scene_json};
 use std::path::Path;
@@ -100,7 +100,10 @@ fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
 
 fn render_command(r: &cli::Render) -> Result<(), Failure> {
     let timeline = intro::Source::new(r.timeline.clone()).load().map_err(Failure::Input)?;
-    let settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    let mut settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    if let Some(q) = r.quality {
+        settings = LADDER[q as usize].apply(&settings);
+    }
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
         let moment = timeline.eval(t);

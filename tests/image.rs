@@ -3,7 +3,7 @@
 //! thread count, instruction set), PSNR floors where it is not.
 
 use raytro::engine::frame::Frame;
-use raytro::engine::subdivision::{Rule, Settings};
+use raytro::engine::subdivision::{Rule, Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
 use raytro::engine::Isa;
@@ -104,6 +104,25 @@ fn square_eight_is_close_to_the_reference_and_traces_far_fewer_points() {
     let (worst, per_pixel) = improved;
     assert!(worst >= 35.0, "worst frame {worst:.2} dB under the 35 dB floor");
     assert!(per_pixel < 0.35, "{per_pixel:.3} points per pixel is not far fewer than pixels");
+}
+
+#[test]
+fn every_rung_is_identical_on_every_instruction_set_and_thread_count() {
+    let t = intro::builtin();
+    let isas: Vec<Isa> = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512].into_iter().filter(|isa| isa.supported()).collect();
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let many = rayon::ThreadPoolBuilder::new().num_threads(7).build().unwrap();
+    // A glass shot and a shot of mirrors and text.
+    for time in [39.5, 12.5] {
+        for (rung, q) in LADDER.iter().enumerate().skip(1) {
+            let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &q.apply(&settings(8, Rule::Improved, isa))).0).collect();
+            for (isa, f) in isas.iter().zip(&frames) {
+                assert!(*f == frames[0], "t = {time}, rung {rung}: {} differs from {}", isa.name(), isas[0].name());
+            }
+            let s = q.apply(&Settings::default());
+            assert!(one.install(|| adaptive(&t, time, &s)).0 == many.install(|| adaptive(&t, time, &s)).0, "t = {time}, rung {rung}: 1 and 7 threads differ");
+        }
+    }
 }
 
 #[test]

@@ -6,7 +6,7 @@
 //! encoding, of the texture or of a signature is made here, once.
 
 use crate::color::{encode, pack};
-use crate::simd::{Real, LANES};
+use crate::simd::{Mask, Real, LANES};
 use crate::vec::V3;
 use glam::Vec3;
 
@@ -216,8 +216,10 @@ impl<R: Real> Trail<R> {
     /// terminators, highlights, nearness to them and shadows through glass
     /// (soft).
     #[inline(always)]
-    pub(crate) fn add_features(&mut self, surface: R::M, kind: RayKind, cells: Option<[R; 3]>, textured: R::M, lights: &LightBits<R>) {
+    pub(crate) fn add_features(&mut self, surface: R::M, weak: R::M, kind: RayKind, cells: Option<[R; 3]>, textured: R::M, lights: &LightBits<R>) {
         let zero = R::splat(0.0);
+        // Weak lanes (see `Limits::soft_below`) keep their hard features soft.
+        let hard = surface & !weak;
         // The hash of each lane's texture cell; 0 on plain surfaces.
         // Cells are integral floats (clamped to ±1e6): converted in the vector.
         let cell = match cells {
@@ -232,10 +234,14 @@ impl<R: Real> Trail<R> {
             self.lights = R::select(surface, lights.states.value_as_bits(), self.lights);
             self.cell = R::select(surface, cell, self.cell);
         } else {
-            self.detail = R::select(surface, self.detail.mix_bits(cell), self.detail);
+            self.detail = R::select(hard, self.detail.mix_bits(cell), self.detail);
         }
         let shadows = (lights.occluded + R::splat(((kind as u32) << 16) as f32)).value_as_bits();
-        self.detail = R::select(surface, self.detail.mix_bits(shadows), self.detail);
+        self.detail = R::select(hard, self.detail.mix_bits(shadows), self.detail);
+        if weak.any() {
+            let cell = if kind == RayKind::Primary { zero } else { cell };
+            self.soft = R::select(weak, self.soft.mix_bits(cell).mix_bits(shadows), self.soft);
+        }
         self.soft = R::select(surface, self.soft.mix_bits(lights.soft.value_as_bits()), self.soft);
     }
 

@@ -18,6 +18,8 @@
 //! the band below is traced by both (they run in parallel). Subdivision goes
 //! level by level: all points a level needs are traced as one list, so packets
 //! of eight rays stay full.
+//! [`Settings`] also carries the knobs of cost against error ([`Spans`],
+//! [`Limits`]); [`LADDER`] orders measured combinations of them by error.
 //!
 //! - `refine`: one block, level by level ([`render_band`] runs the blocks of a band);
 //! - `fill`: the flat, bilinear and textured fills;
@@ -32,7 +34,7 @@ mod tests;
 use crate::features::Sample;
 use crate::frame::Band;
 use crate::simd::Real;
-use crate::tracer::{Stats, Tracer};
+use crate::tracer::{Limits, Stats, Tracer};
 use crate::{InLanes, Isa};
 use refine::Refiner;
 pub use scratch::Scratch;
@@ -80,24 +82,44 @@ pub enum Fill {
 /// so bilinear light there is within a step or two, while tracing such edges
 /// pixel by pixel takes many points.
 pub const SOFT_SPAN: u32 = 2;
+/// Largest square side the improved rule fills across a hard feature: 1,
+/// they are resolved to the pixel.
+pub const HARD_SPAN: u32 = 1;
+
+/// The spans the improved rule resolves features to: a square whose longer
+/// side is at most `hard` (`soft`) pixels is filled even where its corners
+/// differ in hard (soft) features. Larger spans trade error for points.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Spans {
+    pub hard: u32,
+    pub soft: u32,
+}
+
+impl Default for Spans {
+    fn default() -> Self {
+        Spans { hard: HARD_SPAN, soft: SOFT_SPAN }
+    }
+}
 
 /// The refinement rule: how a square with corners `c` and longer side `span`
 /// pixels is completed.
 #[inline(always)]
-pub fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
+pub fn classify(rule: Rule, spans: Spans, c: [&Sample; 4], span: u32) -> Fill {
     let same = |f: fn(&Sample) -> u32| c.iter().all(|s| f(s) == f(c[0]));
     match rule {
         Rule::Thesis if same(|s| s.rgb) => Fill::Flat,
         Rule::Thesis if same(|s| s.ids) && same(|s| s.lights) => Fill::Bilinear,
         Rule::Thesis => Fill::Split,
         Rule::Improved => {
-            let (hard, soft) = (same(|s| s.ids) && same(|s| s.detail), same(|s| s.soft));
-            match (hard && (soft || span <= SOFT_SPAN), same(|s| s.cell), same(|s| s.rgb)) {
+            let one_object = same(|s| s.ids) && same(|s| s.detail);
+            let hard = one_object || span <= spans.hard;
+            let soft = same(|s| s.soft) || span <= spans.soft;
+            match (hard && soft, one_object && !same(|s| s.cell), same(|s| s.rgb)) {
                 (false, _, _) => Fill::Split,
-                (true, true, true) => Fill::Flat,
-                (true, true, false) => Fill::Bilinear,
                 // Same object all round (the ids agree), in other cells.
-                (true, false, _) => Fill::Textured,
+                (true, true, _) => Fill::Textured,
+                (true, false, true) => Fill::Flat,
+                (true, false, false) => Fill::Bilinear,
             }
         }
     }
@@ -120,7 +142,7 @@ fn mean_rgb(a: u32, b: u32) -> u32 {
 }
 
 /// How a frame is refined.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Settings {
     /// Square size in pixels, 1 ..= [`MAX_SQUARE`]; 1 traces every pixel.
     pub square: u32,
@@ -129,6 +151,10 @@ pub struct Settings {
     /// Paint the points the subdivision traced in [`POINT_MARK`] instead of
     /// their colour: a picture of where the rule spends its rays.
     pub show_points: bool,
+    /// Spans the improved rule resolves hard and soft features to.
+    pub spans: Spans,
+    /// Ray-tree limits of the traced points.
+    pub limits: Limits,
 }
 
 /// The colour of traced points when [`Settings::show_points`] is set.
@@ -136,7 +162,7 @@ pub const POINT_MARK: u32 = 0xff00ff;
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect(), show_points: false }
+        Settings { square: DEFAULT_SQUARE, rule: Rule::Improved, isa: Isa::detect(), show_points: false, spans: Spans::default(), limits: Limits::default() }
     }
 }
 
@@ -151,6 +177,49 @@ impl Settings {
         s * (BLOCK_TARGET / s).max(1)
     }
 }
+
+/// The knobs of a frame's cost against its error, together: a rung of
+/// [`LADDER`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Quality {
+    pub square: u32,
+    pub spans: Spans,
+    pub limits: Limits,
+}
+
+impl Quality {
+    /// `settings` with this rung's knobs (rule, instruction set and point
+    /// marks kept).
+    pub fn apply(&self, settings: &Settings) -> Settings {
+        Settings { square: self.square, spans: self.spans, limits: self.limits, ..*settings }
+    }
+}
+
+/// A rung of [`LADDER`] at square 8: hard and soft spans, then the ray
+/// weight limit, depth cap and weakest path with hard features.
+const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32) -> Quality {
+    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below } }
+}
+
+/// Rungs from the least error (rung 0, today's default) to the cheapest, all
+/// at full resolution, for a governor to step down when a frame would miss
+/// its budget. Measured speed against error at 1920x1080 and 1280x720 over
+/// the intro: docs/performance.md, "A ladder of quality".
+pub const LADDER: [Quality; 10] = {
+    use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
+    [
+        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0),
+        rung(HARD_SPAN, 4, W, D, 0.0),
+        rung(HARD_SPAN, 8, W, D, 0.0),
+        rung(HARD_SPAN, 8, 0.035, D, 0.0),
+        rung(HARD_SPAN, 8, W, D, 0.2),
+        rung(HARD_SPAN, 8, 0.05, D, 0.2),
+        rung(HARD_SPAN, 8, 0.05, 4, 0.2),
+        rung(2, 8, 0.05, D, 0.0),
+        rung(2, 8, 0.05, D, 0.3),
+        rung(4, 8, 0.05, 4, 0.0),
+    ]
+};
 
 /// Renders `band` of the frame into `out`, which holds exactly that band's
 /// rows, `tracer.width` pixels each. The one dispatch of the band: every
@@ -180,6 +249,15 @@ fn render_band_in<R: Real>(tracer: &Tracer, settings: &Settings, band: Band, out
         return stats;
     }
     let bw = settings.block();
+    // Other ray-tree limits than the frame's: a copy of its tracer (a few
+    // kilobytes, once per band).
+    let limited;
+    let tracer = if settings.limits == tracer.limits() {
+        tracer
+    } else {
+        limited = tracer.with_limits(settings.limits);
+        &limited
+    };
     // Corner rows of this band's grid: up to the band's last row, or one past
     // it where the next band starts (the shared row, which single-pixel
     // squares do not need); a band below starts at row `y + rows`.

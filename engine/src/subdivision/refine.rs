@@ -94,7 +94,7 @@ impl Refiner<'_> {
             }
             let at = |x: u8, y: u8| &s.samples[y as usize * GRID + x as usize];
             let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
-            match classify(self.settings.rule, c, w.max(h) as u32) {
+            match classify(self.settings.rule, self.settings.spans, c, w.max(h) as u32) {
                 Fill::Flat => self.fill_flat(r, c[0].rgb),
                 Fill::Bilinear => self.fill_bilinear::<R>(r, c),
                 Fill::Textured => self.fill_textured::<R>(r, c),

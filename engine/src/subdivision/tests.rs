@@ -5,6 +5,11 @@ use super::*;
 use crate::frame::Frame;
 use crate::scene::Scene;
 
+/// The rule at the default spans.
+fn classify(rule: Rule, c: [&Sample; 4], span: u32) -> Fill {
+    super::classify(rule, Spans::default(), c, span)
+}
+
 fn sample(rgb: u32, ids: u32, lights: u32, detail: u32) -> Sample {
     Sample { rgb, ids, lights, detail, ..Sample::default() }
 }
@@ -27,7 +32,7 @@ fn improved_rule_also_needs_equal_detail() {
     assert_eq!(classify(Rule::Improved, [a, a, a, a].each_ref(), 8), Fill::Flat);
     assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x405060, 1, 1, 7)].each_ref(), 8), Fill::Bilinear);
     assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 8), Fill::Split, "equal colours, other hard detail");
-    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 1), Fill::Split, "hard detail at any size");
+    assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 1, 1, 8)].each_ref(), 2), Fill::Split, "hard detail down to pixels");
     assert_eq!(classify(Rule::Improved, [a, a, a, sample(0x102030, 2, 1, 7)].each_ref(), 8), Fill::Split, "equal colours, other object");
     let other_cell = Sample { cell: 5, ..a };
     assert_eq!(classify(Rule::Improved, [a, a, other_cell, a].each_ref(), 8), Fill::Textured, "same object, other texture cell");
@@ -47,7 +52,8 @@ fn improved_rule_resolves_soft_features_to_soft_span() {
         assert_eq!(classify(Rule::Improved, [a, a, a, highlight].each_ref(), span), Fill::Bilinear, "highlight edge, span {span}");
         assert_eq!(classify(Rule::Improved, [a, near, a, a].each_ref(), span), Fill::Flat, "equal colours, span {span}");
         let shadowed = Sample { detail: 9, ..highlight };
-        assert_eq!(classify(Rule::Improved, [a, a, shadowed, a].each_ref(), span), Fill::Split, "hard and soft, span {span}");
+        let expected = if span > HARD_SPAN { Fill::Split } else { Fill::Bilinear };
+        assert_eq!(classify(Rule::Improved, [a, a, shadowed, a].each_ref(), span), expected, "hard and soft, span {span}");
     }
 }
 
@@ -81,6 +87,76 @@ fn reference(frame: &Frame) -> std::vec::Vec<u32> {
     let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
     frame.render_reference(&Settings::default(), &mut out);
     out
+}
+
+fn psnr(image: &[u32], reference: &[u32]) -> f64 {
+    let channels = |p: u32| [p >> 16 & 0xff, p >> 8 & 0xff, p & 0xff].map(|c| c as f64);
+    let sum: f64 = image.iter().zip(reference).map(|(&a, &b)| {
+        let (a, b) = (channels(a), channels(b));
+        (0..3).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum::<f64>()
+    }).sum();
+    let mse = sum / (3 * image.len()) as f64;
+    if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0 * 255.0 / mse).log10() }
+}
+
+fn render_with(frame: &Frame, settings: Settings) -> (std::vec::Vec<u32>, Stats) {
+    let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
+    let stats = frame.render(&settings, &mut out, &mut Scratch::new());
+    (out, stats)
+}
+
+#[test]
+fn defaults_are_the_first_rung() {
+    let d = Settings::default();
+    assert_eq!(LADDER[0].apply(&d), d);
+    assert_eq!((d.spans, d.limits), (Spans::default(), Limits::default()));
+    let frame = thesis_frame(130, 70);
+    assert!(render_with(&frame, LADDER[0].apply(&d)).0 == render(&frame, DEFAULT_SQUARE, Rule::Improved).0);
+}
+
+#[test]
+fn each_knob_trades_work_for_bounded_error() {
+    let frame = thesis_frame(320, 240);
+    let truth = reference(&frame);
+    let d = Settings::default();
+    let (image, stats) = render_with(&frame, d);
+    let base = psnr(&image, &truth);
+    let limits = |l: Limits| Settings { limits: l, ..d };
+    // Knob, the error floor it keeps on this scene (dB).
+    let cases = [
+        ("hard span 2", Settings { spans: Spans { hard: 2, ..d.spans }, ..d }, 28.0),
+        ("soft span 8", Settings { spans: Spans { soft: 8, ..d.spans }, ..d }, 40.0),
+        ("ray weight 0.05", limits(Limits { min_weight: 0.05, ..d.limits }), 35.0),
+        ("depth 3", limits(Limits { max_depth: 3, ..d.limits }), 25.0),
+        ("weak paths soft", limits(Limits { soft_below: 0.3, ..d.limits }), 40.0),
+    ];
+    for (name, settings, floor) in cases {
+        let (image, s) = render_with(&frame, settings);
+        let db = psnr(&image, &truth);
+        std::println!("{name}: {} points, {} rays, {db:.2} dB (default {} points, {} rays, {base:.2} dB)", s.points, s.rays(), stats.points, stats.rays());
+        assert!(s.rays() < stats.rays(), "{name}: {} rays, no fewer than the default's {}", s.rays(), stats.rays());
+        assert!(db < base, "{name}: {db:.2} dB, no more error than the default's {base:.2}: the knob does nothing");
+        assert!(db >= floor, "{name}: {db:.2} dB, under its floor of {floor} dB");
+    }
+}
+
+#[test]
+fn every_rung_is_cheaper_than_the_default_and_the_last_cheapest() {
+    let frame = thesis_frame(320, 240);
+    let truth = reference(&frame);
+    let measured: std::vec::Vec<(u64, f64)> = LADDER.iter().map(|q| {
+        let (image, s) = render_with(&frame, q.apply(&Settings::default()));
+        (s.rays(), psnr(&image, &truth))
+    }).collect();
+    std::println!("{measured:?}");
+    let (rays_0, db_0) = measured[0];
+    for (i, &(rays, db)) in measured.iter().enumerate().skip(1) {
+        assert!(rays < rays_0 && db < db_0, "rung {i}: {rays} rays at {db:.2} dB against the default's {rays_0} at {db_0:.2}");
+        // A small frame, where edges are many: the intro's worst frames
+        // at 1080p stay above 24 dB on every rung (docs/performance.md).
+        assert!(db >= 24.0, "rung {i}: {db:.2} dB");
+        assert!(measured[LADDER.len() - 1].0 <= rays, "the last rung is not the cheapest: rung {i} has {rays} rays");
+    }
 }
 
 #[test]

@@ -40,6 +40,25 @@ pub const MAX_DEPTH: u32 = 6;
 /// A secondary ray is traced only while the product of the reflection and
 /// refraction coefficients along its path stays above this.
 pub const MIN_RAY_WEIGHT: f32 = 0.02;
+
+/// How far a ray tree is followed: a quality knob of the subdivision's
+/// points (the per-pixel reference always uses the defaults).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Deepest level traced, at most [`MAX_DEPTH`].
+    pub max_depth: u32,
+    /// Path weight a secondary ray needs to be traced.
+    pub min_weight: f32,
+    /// Path weight below which a node's hard features (texture cell, opaque
+    /// shadows) count as soft for the improved rule; 0 keeps all hard.
+    pub soft_below: f32,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits { max_depth: MAX_DEPTH, min_weight: MIN_RAY_WEIGHT, soft_below: 0.0 }
+    }
+}
 /// A lit point has light state 2 when that light's specular term adds more
 /// than this to a colour channel (one 8-bit step).
 pub const HIGHLIGHT_MIN: f32 = 1.0 / 255.0;
@@ -99,6 +118,7 @@ pub struct Tracer {
     zenith: Vec3,
     ambient: Vec3,
     fade: f32,
+    limits: Limits,
 }
 
 /// One pending node of a packet's ray tree.
@@ -154,6 +174,16 @@ impl Tracer {
     pub fn texture(&self, id: u32) -> Option<CheckerTexture> {
         let s = self.surfaces.get(id as usize)?;
         (s.inv_scale > 0.0).then_some(CheckerTexture { color: s.color, color2: s.color2, inv_scale: s.inv_scale })
+    }
+
+    /// The brightness of the frame (its fade), applied before encoding.
+    pub fn limits(&self) -> Limits {
+        self.limits
+    }
+
+    /// A copy that follows `limits` (the depth capped at [`MAX_DEPTH`]).
+    pub fn with_limits(&self, limits: Limits) -> Tracer {
+        Tracer { limits: Limits { max_depth: limits.max_depth.min(MAX_DEPTH), ..limits }, ..self.clone() }
     }
 
     /// The brightness of the frame (its fade), applied before encoding.

@@ -147,6 +147,7 @@ impl Tracer {
             zenith: scene.zenith,
             ambient: scene.ambient,
             fade: scene.fade.clamp(0.0, 1.0),
+            limits: super::Limits::default(),
         };
         let default_material = Default::default();
         for (id, o) in scene.objects.iter().enumerate() {

@@ -4,7 +4,7 @@
 //! compares, and the reflected and refracted child rays.
 
 use super::prepare::Surface;
-use super::{Node, Stats, Tracer, MAX_DEPTH, MIN_RAY_WEIGHT};
+use super::{Node, Stats, Tracer};
 use crate::features::{checker_cell, LightBits, RayKind, Trail};
 use crate::scene::{light_id, MAX_OBJECTS};
 use crate::features::MISS_ID;
@@ -96,9 +96,11 @@ impl Tracer {
                 let depth = t * ray.dir.dot(V3::splat(self.camera.basis.forward));
                 trail.keep_primary(surface, hit.base, lit.base_factor, hit.local_p, depth, id_lanes);
             }
-            trail.add_features(surface, node.kind, hit.cells, hit.textured, &lit.bits);
+            // Hard features of weak paths go to the soft hash (a cheaper rung).
+            let weak = if self.limits.soft_below > 0.0 { surface & weight.lt(R::splat(self.limits.soft_below)) } else { R::splat(1.0).lt(R::splat(0.0)) };
+            trail.add_features(surface, weak, node.kind, hit.cells, hit.textured, &lit.bits);
         }
-        if node.depth >= MAX_DEPTH {
+        if node.depth >= self.limits.max_depth {
             return [None, None];
         }
         self.children(node, &hit, id, weight, outward, stats)
@@ -215,7 +217,7 @@ impl Tracer {
     }
 
     /// The refracted and reflected children of `node` at `hit`, while their
-    /// path weight stays above [`MIN_RAY_WEIGHT`].
+    /// path weight stays above the limit ([`MIN_RAY_WEIGHT`](super::MIN_RAY_WEIGHT) by default).
     #[inline(always)]
     fn children<R: Real>(&self, node: &Node<R>, hit: &Hit<'_, R>, id: R, weight: R, outward: V3<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
         let zero = R::splat(0.0);
@@ -231,7 +233,7 @@ impl Tracer {
         let (refracted, total_internal) = super::refract(ray.dir, n, n1 / n2);
         let total_internal = total_internal & hit.is_sphere;
         let mirror_weight = reflection + R::select(refracts & total_internal, refraction, zero);
-        let min_weight = R::splat(MIN_RAY_WEIGHT);
+        let min_weight = R::splat(self.limits.min_weight);
         let mut children = [None, None];
 
         let w_t = weight * refraction;

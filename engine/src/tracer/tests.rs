@@ -3,8 +3,8 @@
 
 use super::prepare::highlight_cosines;
 use super::*;
-use crate::features::{LIGHT_HIGHLIGHT, LIGHT_LIT, LIGHT_SHADOW, MISS_ID};
-use crate::scene::{Camera, Light, Material, Object, Scene, Shape};
+use crate::features::{Sample, LIGHT_HIGHLIGHT, LIGHT_LIT, LIGHT_SHADOW, MISS_ID};
+use crate::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
 use crate::simd::mix_u32;
 use crate::test_support::{assert_approx_eq, assert_vec_approx};
 use glam::Vec2;
@@ -212,6 +212,30 @@ fn weight_threshold_stops_recursion_before_the_cap() {
     let (_, _, stats) = t.trace_ray(Vec3::ZERO, Vec3::new(1.0, 0.0, 0.01));
     let expected = (1..).take_while(|&k| 0.3f32.powi(k) > MIN_RAY_WEIGHT).count() as u64;
     assert_eq!((stats.reflected, expected), (3, 3));
+}
+
+#[test]
+fn limits_cut_the_ray_tree_where_they_say() {
+    let mirror = Material { reflection: 0.3, ..matte() };
+    let wall = |x: f32| Shape::Plane { center: Vec3::new(x, 0.0, 0.0), normal: Vec3::X, size: Vec2::splat(100.0) };
+    let t = Tracer::new(&scene(&[(wall(-1.0), mirror), (wall(1.0), mirror)], &[]), 8, 8);
+    let reflected = |limits: Limits| t.with_limits(limits).trace_ray(Vec3::ZERO, Vec3::new(1.0, 0.0, 0.01)).2.reflected;
+    // 0.3^2 = 0.09 > 0.05 > 0.3^3: two reflections.
+    assert_eq!(reflected(Limits { min_weight: 0.05, ..Limits::default() }), 2);
+    assert_eq!(reflected(Limits { max_depth: 1, ..Limits::default() }), 1, "depth cap 1");
+    assert_eq!(reflected(Limits { max_depth: 100, min_weight: 0.0, ..Limits::default() }), MAX_DEPTH as u64, "capped at MAX_DEPTH");
+    let key = |s: Sample| (s.rgb, s.ids, s.detail, s.soft);
+    assert_eq!(key(t.with_limits(Limits::default()).trace_ray(Vec3::ZERO, Vec3::X).1), key(t.trace_ray(Vec3::ZERO, Vec3::X).1));
+    // Glass: the shadows and cells seen through weak paths move from the
+    // hard signature to the soft one.
+    let s = scene(&[(sphere(Vec3::ZERO, 1.0), glass(1.5)), (wall(-3.0), Material { texture: Texture::Checker { scale: 0.5 }, ..matte() })], &[]);
+    let t = Tracer::new(&s, 8, 8);
+    let sample = |soft_below: f32| t.with_limits(Limits { soft_below, ..Limits::default() }).trace_ray(Vec3::new(3.0, 0.1, 0.2), -Vec3::X).1;
+    let (strong, weak) = (sample(0.0), sample(0.95));
+    assert_eq!((strong.ids, strong.rgb), (weak.ids, weak.rgb), "same path, same colour");
+    assert_ne!(strong.detail, weak.detail, "the checker behind the glass is no longer hard");
+    assert_ne!(strong.soft, weak.soft, "it is soft instead");
+    assert_eq!(sample(0.5).detail, strong.detail, "a path of weight 0.9 is not weak under 0.5");
 }
 
 #[test]
