@@ -19,9 +19,9 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
-use winit::event::{ElementState, WindowEvent};
+use winit::event::{ElementState, KeyEvent, WindowEvent};
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop, OwnedDisplayHandle};
-use winit::keyboard::{Key, NamedKey};
+use winit::keyboard::{Key, NamedKey, PhysicalKey};
 use winit::window::{Fullscreen, Window, WindowId};
 
 /// Frame rate the dynamic resolution aims for; also the most frames shown a
@@ -31,6 +31,13 @@ const TARGET_FPS: f32 = 60.0;
 const POLL: Duration = Duration::from_millis(250);
 /// How often a minimised window looks whether it is back.
 const IDLE: Duration = Duration::from_millis(100);
+/// Presents after which the surface and its context are made anew. On X11,
+/// softbuffer 0.4's present leaves the sequence number of one request (8
+/// bytes) with its connection, which keeps them until events are read from
+/// it, and softbuffer never reads any: a looping player grew by about 14 KB
+/// every 30 s. A fresh context drops them; 2048 frames is about 30 s at
+/// 60 fps, and at most 16 KB.
+const RENEW_AFTER: u32 = 2048;
 
 /// Plays the intro in a window until it ends or the user quits.
 pub fn run(args: &Play, source: Source, timeline: Timeline) -> Result<(), String> {
@@ -39,8 +46,9 @@ pub fn run(args: &Play, source: Source, timeline: Timeline) -> Result<(), String
         Source::File(path) => Timelines::Watched(Watched::new(path.clone())?, path),
     };
     let event_loop = open_event_loop()?;
-    let context = Context::new(event_loop.owned_display_handle()).map_err(|e| headless(format!("cannot use the display: {e}")))?;
-    let mut player = Player::new(args, timelines, context);
+    let display = event_loop.owned_display_handle();
+    let context = Context::new(display.clone()).map_err(|e| headless(format!("cannot use the display: {e}")))?;
+    let mut player = Player::new(args, timelines, display, context);
     let ran = event_loop.run_app(&mut player);
     if let Some(failure) = player.failure.take() {
         return Err(failure);
@@ -89,6 +97,34 @@ fn one_line(text: impl Display) -> String {
     text.to_string().split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
+/// Why the window cannot be drawn into, on one line. The usual cause is an X
+/// screen whose pixels are not 24-bit true colour, the one format softbuffer
+/// writes: that is said plainly, with the depth it has and the one needed.
+fn surface_failure(error: &softbuffer::SoftBufferError) -> String {
+    if let Some(depth) = x11_depth().filter(|&d| d != 24 && d != 32) {
+        return format!("the display's colour depth is {depth} bits, which raytro cannot draw to; it needs a 24-bit (true colour) display");
+    }
+    let reason = match error {
+        softbuffer::SoftBufferError::PlatformError(Some(message), _) => message.clone(),
+        other => other.to_string(),
+    };
+    one_line(format!("cannot draw into the window: {reason}"))
+}
+
+/// The depth of the default screen of the X display in `DISPLAY`, asked on
+/// a connection of its own; None without one.
+#[cfg(all(unix, not(target_vendor = "apple")))]
+fn x11_depth() -> Option<u8> {
+    use x11rb::connection::Connection;
+    let (connection, screen) = x11rb::connect(None).ok()?;
+    connection.setup().roots.get(screen).map(|s| s.root_depth)
+}
+
+#[cfg(not(all(unix, not(target_vendor = "apple"))))]
+fn x11_depth() -> Option<u8> {
+    None
+}
+
 /// The timeline being played: the one given, or a file reloaded on change.
 enum Timelines {
     Fixed(Timeline),
@@ -133,6 +169,8 @@ struct View {
     surface: Surface<OwnedDisplayHandle, Rc<Window>>,
     /// The surface's size, physical pixels.
     size: (u32, u32),
+    /// Frames presented since the surface was made.
+    presents: u32,
 }
 
 struct Player<'a> {
@@ -140,6 +178,7 @@ struct Player<'a> {
     settings: Settings,
     timelines: Timelines,
     generation: u64,
+    display: OwnedDisplayHandle,
     context: Context<OwnedDisplayHandle>,
     view: Option<View>,
     clock: Clock,
@@ -152,13 +191,15 @@ struct Player<'a> {
     shown: Option<Shown>,
     /// Inner size to return to when leaving fullscreen.
     windowed: PhysicalSize<u32>,
+    /// Keys that were down when the window got the focus, until let go.
+    held: Vec<PhysicalKey>,
     next_frame: Instant,
     next_poll: Instant,
     failure: Option<String>,
 }
 
 impl<'a> Player<'a> {
-    fn new(args: &'a Play, timelines: Timelines, context: Context<OwnedDisplayHandle>) -> Player<'a> {
+    fn new(args: &'a Play, timelines: Timelines, display: OwnedDisplayHandle, context: Context<OwnedDisplayHandle>) -> Player<'a> {
         let now = Instant::now();
         // A held frame must equal `raytro render` of the same size: full resolution.
         let scale = if args.hold.is_some() { Scale::Fixed(1.0) } else { args.scale };
@@ -167,6 +208,7 @@ impl<'a> Player<'a> {
             settings: Settings { square: args.square, ..Settings::default() },
             timelines,
             generation: 0,
+            display,
             context,
             view: None,
             clock: Clock { origin: now, start: args.start },
@@ -176,6 +218,7 @@ impl<'a> Player<'a> {
             upscaler: render::Upscaler::default(),
             shown: None,
             windowed: PhysicalSize::new(args.size.0, args.size.1),
+            held: Vec::new(),
             next_frame: now,
             next_poll: now + POLL,
             failure: None,
@@ -259,7 +302,35 @@ impl<'a> Player<'a> {
         let mut buffer = view.surface.buffer_mut().map_err(|e| format!("cannot draw into the window: {e}"))?;
         self.upscaler.scale(inner, iw, ih, &mut buffer, w, h);
         view.window.pre_present_notify();
-        buffer.present().map_err(|e| format!("cannot present the frame: {e}"))
+        buffer.present().map_err(|e| format!("cannot present the frame: {e}"))?;
+        view.presents += 1;
+        if view.presents >= RENEW_AFTER {
+            // The old surface goes first, then the context it came from.
+            let window = view.window.clone();
+            self.view = None;
+            self.context = Context::new(self.display.clone()).map_err(|e| format!("cannot use the display: {e}"))?;
+            let surface = Surface::new(&self.context, window.clone()).map_err(|e| surface_failure(&e))?;
+            self.view = Some(View { window, surface, size: (0, 0), presents: 0 });
+        }
+        Ok(())
+    }
+
+    /// Only real presses act. On focus winit makes up presses (`synthetic`)
+    /// for keys already down, such as a key held at launch; such a key's
+    /// auto-repeat then looks like a first press, so it is ignored until
+    /// the key is let go.
+    fn keyboard(&mut self, event_loop: &ActiveEventLoop, event: &KeyEvent, synthetic: bool) {
+        let code = event.physical_key;
+        match event.state {
+            ElementState::Pressed if synthetic => {
+                if !self.held.contains(&code) {
+                    self.held.push(code);
+                }
+            }
+            ElementState::Released => self.held.retain(|&k| k != code),
+            ElementState::Pressed if event.repeat || self.held.contains(&code) => {}
+            ElementState::Pressed => self.key(event_loop, &event.logical_key),
+        }
     }
 
     fn key(&mut self, event_loop: &ActiveEventLoop, key: &Key) {
@@ -296,9 +367,9 @@ impl ApplicationHandler for Player<'_> {
         };
         let surface = match Surface::new(&self.context, window.clone()) {
             Ok(s) => s,
-            Err(e) => return self.fail(event_loop, headless(format!("cannot draw into the window: {e}"))),
+            Err(e) => return self.fail(event_loop, surface_failure(&e)),
         };
-        self.view = Some(View { window, surface, size: (0, 0) });
+        self.view = Some(View { window, surface, size: (0, 0), presents: 0 });
         // The intro starts when there is a window to show it.
         let now = Instant::now();
         self.clock.origin = now;
@@ -314,9 +385,7 @@ impl ApplicationHandler for Player<'_> {
                     view.window.request_redraw();
                 }
             }
-            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed && !event.repeat => {
-                self.key(event_loop, &event.logical_key)
-            }
+            WindowEvent::KeyboardInput { event, is_synthetic, .. } => self.keyboard(event_loop, &event, is_synthetic),
             _ => {}
         }
     }
@@ -647,7 +716,8 @@ mod tests {
         assert_eq!(clock.at(origin), 2.5);
         assert!((clock.at(origin + Duration::from_millis(1500)) - 4.0).abs() < 1e-4);
         // An instant before the origin (never expected) does not run backwards.
-        assert_eq!(clock.at(origin.checked_sub(Duration::from_secs(1)).unwrap_or(origin)), 2.5);
+        let later = Clock { origin: origin + Duration::from_secs(1), start: 2.5 };
+        assert_eq!(later.at(origin), 2.5);
     }
 
     #[test]

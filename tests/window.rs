@@ -10,7 +10,7 @@ use raytro::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, headless, photo, psnr_shown, PATIENCE, PSNR_FLOOR, SCREEN};
+use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, display_at_depth, headless, photo, psnr_shown, PATIENCE, PSNR_FLOOR, REQUIRE_X, SCREEN};
 use support::x11;
 
 const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
@@ -175,6 +175,74 @@ fn timeline_file_reloads_and_a_broken_edit_keeps_the_last_good_one() {
     assert!(!stderr.contains("panicked"), "{stderr}");
 
     assert_escape_quits(&display, window, &mut app);
+}
+
+#[test]
+fn keys_held_at_launch_do_nothing() {
+    let dir = scratch("held-keys");
+    let Some(display) = display(&dir) else { return };
+    // Esc and F are down before the window exists: only presses made while
+    // it plays may act, so it neither quits nor goes fullscreen.
+    display.hold_key("Escape").unwrap();
+    display.hold_key("f").unwrap();
+    let mut app = display.launch(Path::new(RAYTRO), &["--loop", "--size", "320x180"], &[]).unwrap();
+    let found = display.find_window("^raytro", PATIENCE);
+    // Until the window has the focus, or the player has quit.
+    let focused = found.as_ref().is_ok_and(|&w| {
+        x11::poll(PATIENCE, || (display.focused() == Some(w) || !app.running()).then_some(())).is_some() && display.focused() == Some(w)
+    });
+    // Time for the presses made up on focus to arrive, and for auto-repeat.
+    std::thread::sleep(Duration::from_millis(1500));
+    let running = app.running();
+    let geometry = found.as_ref().ok().and_then(|&w| display.geometry(w).ok());
+    display.release_key("f").unwrap();
+    display.release_key("Escape").unwrap();
+    assert!(running, "Esc held at launch quit the player: {:?}, stderr: {}", app.wait_exit(Duration::ZERO), app.stderr());
+    let window = found.unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    assert!(focused, "the window never got the keyboard focus");
+    let g = geometry.expect("the window's geometry");
+    assert_eq!((g.width, g.height), (320, 180), "F held at launch changed the window: {g:?}");
+    // A real press still acts.
+    assert_escape_quits(&display, window, &mut app);
+}
+
+#[test]
+fn a_16_bit_display_is_one_plain_line() {
+    let dir = scratch("depth16");
+    let Some(display) = display_at_depth(&dir, 16) else { return };
+    let mut app = display.launch(Path::new(RAYTRO), &["--size", "320x180"], &[]).unwrap();
+    let status = app.wait_exit(PATIENCE).expect("the player neither played nor quit on a 16-bit display");
+    let stderr = app.stderr();
+    assert_eq!(status.code(), Some(1), "{status}; stderr: {stderr}");
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains("colour depth is 16 bits") && stderr.contains("needs a 24-bit"), "{stderr}");
+    // Neither Rust's debug text nor a hint that there is no display.
+    for word in ["Some(", "Platform error", "headless", "no display"] {
+        assert!(!stderr.contains(word), "`{word}` in: {stderr}");
+    }
+}
+
+#[test]
+fn without_xvfb_window_tests_skip_aloud_unless_x_is_required() {
+    // This test binary again, on one window test, with nothing on PATH.
+    let me = std::env::current_exe().unwrap();
+    let empty = scratch("no-xvfb").join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let run = |required: Option<&str>| {
+        let mut c = Command::new(&me);
+        c.args(["--exact", "close_button_quits_with_status_0"]).env("PATH", &empty).env_remove(REQUIRE_X);
+        if let Some(v) = required {
+            c.env(REQUIRE_X, v);
+        }
+        x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let skipped = run(None);
+    assert!(skipped.status.success(), "without {REQUIRE_X}: {}\n{}{}", skipped.status, skipped.stdout, skipped.stderr);
+    assert!(skipped.stderr.contains("SKIPPED: Xvfb not installed"), "a skip must say so: {}", skipped.stderr);
+    let required = run(Some("1"));
+    assert!(!required.status.success(), "{REQUIRE_X}=1 without Xvfb passed: {}{}", required.stdout, required.stderr);
+    let said = format!("{}{}", required.stdout, required.stderr);
+    assert!(said.contains(REQUIRE_X) && said.contains("Xvfb is not installed"), "the failure names the cause: {said}");
 }
 
 #[test]

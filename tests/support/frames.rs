@@ -21,9 +21,25 @@ pub fn scratch(name: &str) -> PathBuf {
     x11::test_dir(Path::new(env!("CARGO_TARGET_TMPDIR")), &format!("{name}-{}", std::process::id()))
 }
 
-/// A display for a window test, or None (saying so loudly) without Xvfb.
+/// The variable that makes a missing Xvfb a failure instead of a skip; CI
+/// (`.ci/run`) sets it.
+pub const REQUIRE_X: &str = "RAYTRO_REQUIRE_X";
+
+/// Whether [`REQUIRE_X`] is set to anything but empty or `0`.
+pub fn x_required() -> bool {
+    std::env::var_os(REQUIRE_X).is_some_and(|v| !v.is_empty() && v != "0")
+}
+
+/// A display for a window test, or None (saying so loudly) without Xvfb;
+/// under [`REQUIRE_X`] a missing Xvfb fails the test.
 pub fn display(dir: &Path) -> Option<Display> {
+    display_at_depth(dir, 24)
+}
+
+/// As [`display`], with a screen of `depth` bits per pixel.
+pub fn display_at_depth(dir: &Path, depth: u32) -> Option<Display> {
     if !x11::on_path("Xvfb") {
+        assert!(!x_required(), "{REQUIRE_X} is set, and Xvfb is not installed: the window tests cannot run");
         // Straight to stderr, past the test harness's capture: a skip must show.
         use std::io::Write;
         let _ = writeln!(std::io::stderr(), "SKIPPED: Xvfb not installed");
@@ -31,7 +47,7 @@ pub fn display(dir: &Path) -> Option<Display> {
     }
     let missing = x11::missing_tools();
     assert!(missing.is_empty(), "window tests need {missing:?} on PATH");
-    Some(Display::start(SCREEN.0, SCREEN.1, dir).unwrap_or_else(|e| panic!("{e}")))
+    Some(Display::start_at_depth(SCREEN.0, SCREEN.1, depth, dir).unwrap_or_else(|e| panic!("{e}")))
 }
 
 /// `raytro render` of `time` at `size` (plus `extra` flags): the reference.

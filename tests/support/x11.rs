@@ -147,10 +147,15 @@ impl Display {
     /// openbox on it; returns once both accept work. `scratch` is a directory
     /// for the window manager's settings.
     pub fn start(width: u32, height: u32, scratch: &Path) -> Result<Display, String> {
+        Display::start_at_depth(width, height, 24, scratch)
+    }
+
+    /// As [`Display::start`], with a screen of `depth` bits per pixel.
+    pub fn start_at_depth(width: u32, height: u32, depth: u32, scratch: &Path) -> Result<Display, String> {
         // `-displayfd 1`: Xvfb picks a free display itself and writes its
         // number to stdout once it accepts connections.
         let mut xvfb = Command::new("Xvfb");
-        xvfb.args(["-displayfd", "1", "-screen", "0", &format!("{width}x{height}x24"), "-nolisten", "tcp", "-noreset"])
+        xvfb.args(["-displayfd", "1", "-screen", "0", &format!("{width}x{height}x{depth}"), "-nolisten", "tcp", "-noreset"])
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::null());
@@ -273,6 +278,28 @@ impl Display {
         self.tool("xdotool", &["keydown", "--window", &id, key])?;
         let _ = self.tool("xdotool", &["keyup", "--window", &id, key]);
         Ok(())
+    }
+
+    /// Holds key `key` down on the keyboard (no window: whichever has the
+    /// focus, if any), until [`Display::release_key`].
+    pub fn hold_key(&self, key: &str) -> Result<(), String> {
+        self.tool("xdotool", &["keydown", key]).map(|_| ())
+    }
+
+    /// `xprop`'s line for property `name` of `window`, such as
+    /// `WM_CLASS(STRING) = "raytro", "raytro"`.
+    pub fn property(&self, window: Window, name: &str) -> Result<String, String> {
+        self.tool("xprop", &["-id", &window.0.to_string(), name]).map(|out| out.trim().to_string())
+    }
+
+    /// The window that has the keyboard focus, if any.
+    pub fn focused(&self) -> Option<Window> {
+        self.tool("xdotool", &["getwindowfocus"]).ok()?.trim().parse().ok().map(Window)
+    }
+
+    /// Lets go of a key held with [`Display::hold_key`].
+    pub fn release_key(&self, key: &str) -> Result<(), String> {
+        self.tool("xdotool", &["keyup", key]).map(|_| ())
     }
 
     /// Asks the window manager to close `window`, as its close button does:
