@@ -10,6 +10,7 @@ mod support;
 use raytro::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::time::Duration;
 use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, headless, scratch, PATIENCE};
 use support::x11;
 
@@ -54,6 +55,41 @@ fn packed_intro_close_button_quits_with_status_0() {
 }
 
 #[test]
+fn packed_intro_names_its_window_and_ignores_keys_held_at_launch() {
+    let exe = packed();
+    let dir = scratch("window-64k-held");
+    let Some(display) = display(&dir) else { return };
+    // Esc and F are down before the window exists: neither may act.
+    display.hold_key("Escape").unwrap();
+    display.hold_key("f").unwrap();
+    let mut app = display.launch(&exe, &[], &[]).unwrap();
+    let found = display.find_window("^raytro", PATIENCE);
+    let focused = found.as_ref().is_ok_and(|&w| {
+        x11::poll(PATIENCE, || (display.focused() == Some(w) || !app.running()).then_some(())).is_some() && display.focused() == Some(w)
+    });
+    // Time for auto-repeat of the held keys to start.
+    std::thread::sleep(Duration::from_millis(1500));
+    let running = app.running();
+    let geometry = found.as_ref().ok().and_then(|&w| display.geometry(w).ok());
+    display.release_key("f").unwrap();
+    display.release_key("Escape").unwrap();
+    assert!(running, "Esc held at launch quit raytro-64k: {:?}, stderr: {}", app.wait_exit(Duration::ZERO), app.stderr());
+    let window = found.unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    assert!(focused, "the window never got the keyboard focus");
+    let g = geometry.expect("the window's geometry");
+    assert_eq!((g.width, g.height), WINDOW, "F held at launch changed the window: {g:?}");
+
+    // What window managers and `xdotool search --pid` go by.
+    let class = display.property(window, "WM_CLASS").unwrap();
+    assert_eq!(class, r#"WM_CLASS(STRING) = "raytro", "raytro""#);
+    let pid = display.property(window, "_NET_WM_PID").unwrap();
+    assert_eq!(pid, format!("_NET_WM_PID(CARDINAL) = {}", app.id()));
+
+    // A real press still acts.
+    assert_escape_quits(&display, window, &mut app);
+}
+
+#[test]
 fn packed_intro_without_a_display_fails_in_one_line() {
     let exe = packed();
     let absent = absent_display();
@@ -72,7 +108,9 @@ fn packed_intro_without_a_display_fails_in_one_line() {
 #[test]
 fn packed_intro_rejects_bad_arguments_in_one_line() {
     let exe = packed();
-    for args in [&["--bogus"][..], &["--hold", "-1"], &["--hold", "abc"], &["--start", "1e9"], &["--frame", "1", "0x0"]] {
+    // Times are `digits[.digits]` (docs/64k.md): no exponent, sign or bare dot.
+    let times = [&["--hold", "1e1"][..], &["--hold", "+5"], &["--start", ".5"], &["--start", "5."], &["--hold", "1.2.3"]];
+    for args in [&["--bogus"][..], &["--hold", "-1"], &["--hold", "abc"], &["--start", "1e9"], &["--frame", "1", "0x0"]].into_iter().chain(times) {
         let mut c = Command::new(&exe);
         c.args(args).env_remove("DISPLAY");
         let out = x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"));

@@ -57,8 +57,17 @@ fn time(flag: &'static [u8], text: &'static [u8], end: f32) -> Result<f32, Bad> 
     }
 }
 
-/// A decimal number, read as the player and the timeline read it.
+/// `digits[.digits]`, read as the player and the timeline read it (the
+/// reader alone would also take a sign, an exponent and `.5`).
 fn seconds(text: &[u8]) -> Option<f32> {
+    let (whole, fraction) = match text.iter().position(|&b| b == b'.') {
+        Some(dot) => (&text[..dot], Some(&text[dot + 1..])),
+        None => (text, None),
+    };
+    let digits = |d: &[u8]| !d.is_empty() && d.iter().all(u8::is_ascii_digit);
+    if !digits(whole) || fraction.is_some_and(|f| !digits(f)) {
+        return None;
+    }
     core::str::from_utf8(text).ok().and_then(decimal)
 }
 

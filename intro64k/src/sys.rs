@@ -31,6 +31,7 @@ unsafe extern "C" {
     fn posix_memalign(out: *mut *mut c_void, align: usize, size: usize) -> c_int;
     fn free(p: *mut c_void);
     pub fn getenv(name: *const c_char) -> *const c_char;
+    pub fn getpid() -> c_int;
     fn sysconf(name: c_int) -> c_long;
     fn clock_gettime(clock: c_int, ts: *mut Timespec) -> c_int;
     fn syscall(n: c_long, ...) -> c_long;

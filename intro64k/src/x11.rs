@@ -3,8 +3,10 @@
 //! few functions used are resolved into tables, so the executable needs
 //! nothing but libc to start. Frames go to the server through a shared-memory
 //! image when it can attach one, else through `XPutImage` in strips that fit
-//! the request-size limit. Only what the intro needs: a title, the close
-//! button, keys by keysym, EWMH fullscreen and resizes.
+//! the request-size limit. Only what the intro needs: a title, `WM_CLASS`
+//! and `_NET_WM_PID`, the close button, real key presses by keysym (neither
+//! auto-repeat nor keys held since before the window opened), EWMH
+//! fullscreen and resizes.
 
 use crate::sys::{self, Mem, Message};
 use core::ffi::{c_char, c_int, c_long, c_uint, c_ulong, c_void, CStr};
@@ -74,6 +76,22 @@ struct AnyEvent {
     window: Xid,
 }
 
+/// `XKeyEvent`, up to the keycode.
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct KeyEvent {
+    any: AnyEvent,
+    root: Xid,
+    subwindow: Xid,
+    time: c_ulong,
+    x: c_int,
+    y: c_int,
+    x_root: c_int,
+    y_root: c_int,
+    state: c_uint,
+    keycode: c_uint,
+}
+
 #[repr(C)]
 #[derive(Clone, Copy)]
 struct ConfigureEvent {
@@ -111,6 +129,7 @@ struct ClientMessage {
 union XEvent {
     kind: c_int,
     any: AnyEvent,
+    key: KeyEvent,
     expose: ExposeEvent,
     configure: ConfigureEvent,
     client: ClientMessage,
@@ -119,10 +138,12 @@ union XEvent {
 
 // Constants of X.h / Xlib.h.
 const KEY_PRESS: c_int = 2;
+const KEY_RELEASE: c_int = 3;
 const EXPOSE: c_int = 12;
 const CONFIGURE_NOTIFY: c_int = 22;
 const CLIENT_MESSAGE: c_int = 33;
 const KEY_PRESS_MASK: c_long = 1 << 0;
+const KEY_RELEASE_MASK: c_long = 1 << 1;
 const EXPOSURE_MASK: c_long = 1 << 15;
 const STRUCTURE_NOTIFY_MASK: c_long = 1 << 17;
 const SUBSTRUCTURE_NOTIFY_MASK: c_long = 1 << 19;
@@ -130,6 +151,9 @@ const SUBSTRUCTURE_REDIRECT_MASK: c_long = 1 << 20;
 const TRUE_COLOR: c_int = 4;
 const Z_PIXMAP: c_int = 2;
 const LSB_FIRST: c_int = 0;
+const XA_CARDINAL: Atom = 6;
+const XA_STRING: Atom = 31;
+const PROP_MODE_REPLACE: c_int = 0;
 
 // Keysyms of keysymdef.h.
 pub const XK_ESCAPE: KeySym = 0xff1b;
@@ -193,6 +217,9 @@ library!(Xlib = c"libX11.so.6" {
     fn XExtendedMaxRequestSize(*mut Display) -> c_long;
     fn XSync(*mut Display, Bool) -> c_int;
     fn XSetErrorHandler(Option<ErrorHandler>) -> Option<ErrorHandler>;
+    fn XChangeProperty(*mut Display, Xid, Atom, Atom, c_int, c_int, *const u8, c_int) -> c_int;
+    fn XQueryKeymap(*mut Display, *mut u8) -> c_int;
+    fn XkbSetDetectableAutoRepeat(*mut Display, Bool, *mut Bool) -> Bool;
 });
 
 library!(Xext = c"libXext.so.6" {
@@ -248,6 +275,10 @@ pub struct Window {
     width: u32,
     height: u32,
     canvas: Option<Canvas>,
+    /// Keys down, one bit per keycode (`XQueryKeymap`'s layout): a press of
+    /// a key already down is its auto-repeat, or a key held since before
+    /// the window opened, and does nothing.
+    down: [u8; 32],
 }
 
 /// Set by the error handler while a segment is being attached.
@@ -287,9 +318,18 @@ impl Window {
             let window = (x.XCreateSimpleWindow)(display, root, 0, 0, width, height, 0, 0, 0);
             (x.XStoreName)(display, window, c"raytro".as_ptr());
             let atom = |name: &CStr| (x.XInternAtom)(display, name.as_ptr(), 0);
+            // Instance and class, each NUL-terminated, as ICCCM has them.
+            let class = b"raytro\0raytro\0";
+            (x.XChangeProperty)(display, window, atom(c"WM_CLASS"), XA_STRING, 8, PROP_MODE_REPLACE, class.as_ptr(), class.len() as c_int);
+            let pid = sys::getpid() as c_long;
+            (x.XChangeProperty)(display, window, atom(c"_NET_WM_PID"), XA_CARDINAL, 32, PROP_MODE_REPLACE, (&raw const pid).cast(), 1);
             let mut wm_delete = atom(c"WM_DELETE_WINDOW");
             (x.XSetWMProtocols)(display, window, &mut wm_delete, 1);
-            (x.XSelectInput)(display, window, KEY_PRESS_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK);
+            (x.XSelectInput)(display, window, KEY_PRESS_MASK | KEY_RELEASE_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK);
+            // Auto-repeat as presses alone, without a release between them.
+            (x.XkbSetDetectableAutoRepeat)(display, 1, null_mut());
+            let mut down = [0; 32];
+            (x.XQueryKeymap)(display, down.as_mut_ptr());
             (x.XMapWindow)(display, window);
             let shm = Xext::load().filter(|e| (e.XShmQueryExtension)(display) != 0);
             // Both limits are in 4-byte units; 0 means no BIG-REQUESTS.
@@ -313,6 +353,7 @@ impl Window {
                 width,
                 height,
                 canvas: None,
+                down,
             })
         }
     }
@@ -336,7 +377,17 @@ impl Window {
                 let mut e = XEvent { pad: [0; 24] };
                 (self.x.XNextEvent)(d, &mut e);
                 match e.kind {
-                    KEY_PRESS => return Some(Event::Key((self.x.XLookupKeysym)(&mut e, 0))),
+                    KEY_PRESS | KEY_RELEASE => {
+                        let code = e.key.keycode as usize & 255;
+                        let (byte, bit) = (&mut self.down[code / 8], 1 << (code % 8));
+                        let was_down = *byte & bit != 0;
+                        if e.kind == KEY_RELEASE {
+                            *byte &= !bit;
+                        } else if !was_down {
+                            *byte |= bit;
+                            return Some(Event::Key((self.x.XLookupKeysym)(&mut e, 0)));
+                        }
+                    }
                     EXPOSE if e.expose.count == 0 => return Some(Event::Expose),
                     CONFIGURE_NOTIFY if e.configure.window == self.window => {
                         let (w, h) = (e.configure.width as u32, e.configure.height as u32);
