@@ -14,7 +14,7 @@ USAGE:
     raytro [OPTIONS]                      play the intro in a window
     raytro render [OPTIONS] --out PATH    render frames to PNG files, headless
     raytro scene [--time T]               print the scene at T as JSON
-    raytro bench [--quick] [--out DIR]    measure speed against error (docs/bench/)
+    raytro bench [--quick] [--out DIR]    measure speed against error [target/bench/]
 
 PLAYER OPTIONS:
     --fullscreen        start in borderless fullscreen
@@ -111,7 +111,7 @@ pub struct Scene {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bench {
     pub quick: bool,
-    /// Where the report goes; by default `docs/bench` (quick: `target/bench-quick`).
+    /// Where the report goes; by default `target/bench` (quick: `target/bench-quick`).
     pub out: Option<PathBuf>,
     pub threads: Option<usize>,
 }
@@ -221,7 +221,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--to" => to = Some(time(p, "--to")?),
             "--rate" => rate = Some(positive(p, "--rate", 1000.0)?),
             "--size" => r.size = size(p)?,
-            "--out" => out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
+            "--out" => out = Some(path(p, "--out")?),
             "--square" => r.square = count(p, "--square", 1, MAX_SQUARE)?,
             "--rule" => r.rule = rule(p)?,
             "--reference" => r.reference = true,
@@ -278,11 +278,20 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
         match arg.as_str() {
             "-h" | "--help" => return Ok(Command::Help),
             "--quick" => b.quick = true,
-            "--out" => b.out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
+            "--out" => b.out = Some(path(p, "--out")?),
             other => return Err(unexpected(other)),
         }
     }
     Ok(Command::Bench(b))
+}
+
+/// A path that is not empty.
+fn path(p: &mut Parser, flag: &str) -> Result<PathBuf, String> {
+    let v = p.value().map_err(|_| format!("{flag} needs a path"))?;
+    if v.is_empty() {
+        return Err(format!("{flag} needs a path, got an empty one"));
+    }
+    Ok(v.into())
 }
 
 fn unexpected(option: &str) -> String {
@@ -343,7 +352,9 @@ fn rule(p: &mut Parser) -> Result<Rule, String> {
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("--size: expected WIDTHxHEIGHT like 1280x720, got `{s}`");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u64, u64) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+    // Digits only: `str::parse` would also take a sign (`+5x5`).
+    let side = |d: &str| if !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()) { d.parse::<u64>().ok() } else { None };
+    let (w, h) = (side(w).ok_or_else(bad)?, side(h).ok_or_else(bad)?);
     if w == 0 || h == 0 {
         return Err(format!("--size {s}: width and height must be at least 1"));
     }

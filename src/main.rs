@@ -74,7 +74,8 @@ fn run() -> Result<(), Failure> {
             print_out(&json)
         }
         Command::Bench(b) => {
-            let default = if b.quick { "target/bench-quick" } else { "docs/bench" };
+            // The committed report in docs/bench changes only on an explicit `--out docs/bench`.
+            let default = if b.quick { "target/bench-quick" } else { "target/bench" };
             let out = b.out.unwrap_or_else(|| default.into());
             bench::run(&bench::Options { quick: b.quick, out }).map_err(Failure::Runtime)
         }
@@ -93,6 +94,8 @@ fn print_out(text: &str) -> Result<(), Failure> {
 fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
     let end = timeline.duration();
     if t > end {
+        // Shortest form: `1e30`, not thirty-one digits.
+        let t = if t < 1e6 { t.to_string() } else { format!("{t:e}") };
         return Err(Failure::Input(format!("{flag} {t}: past the end of the intro ({end} s)")));
     }
     Ok(())

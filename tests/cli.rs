@@ -46,6 +46,26 @@ fn bad_flags_sizes_and_times() {
 }
 
 #[test]
+fn signs_huge_times_and_empty_paths_are_answered_plainly() {
+    let png = temp("never-either.png");
+    let png = png.to_str().unwrap();
+    for size in ["+5x5", "5x+5", "-5x5", " 5x5", "5x5 "] {
+        assert_bad_input(&["render", "--out", png, "--size", size], "expected WIDTHxHEIGHT");
+    }
+    // The time as the user would write it, not thirty-one digits.
+    for flag in ["--start", "--hold"] {
+        let out = raytro(&[flag, "1e30"]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{flag} 1e30: {err}");
+        assert!(err.contains(&format!("{flag} 1e30: past the end")), "{flag} 1e30: {err}");
+    }
+    assert_bad_input(&["render", "--out", png, "--time", "1e30"], "--time 1e30: past the end");
+    assert_bad_input(&["render", "--out", ""], "--out needs a path, got an empty one");
+    assert_bad_input(&["bench", "--out", ""], "--out needs a path, got an empty one");
+    assert!(!std::path::Path::new(png).exists(), "nothing was written");
+}
+
+#[test]
 fn missing_and_broken_timeline_files() {
     assert_bad_input(&["scene", "--timeline", "/nonexistent/intro.timeline"], "cannot read the timeline");
     let broken = temp("broken.timeline");
