@@ -80,11 +80,18 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// ꟻLIP mean error of `image` against `reference` (NVIDIA's perceptual metric).
+#[cfg(feature = "flip")]
 fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
     let a = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(reference));
     let b = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(image));
     let error = nv_flip::flip(a, b, nv_flip::DEFAULT_PIXELS_PER_DEGREE);
     nv_flip::FlipPool::from_image(&error).mean() as f64
+}
+
+/// Without the `flip` feature there is no ꟻLIP: 0, shown as `–`.
+#[cfg(not(feature = "flip"))]
+fn flip(_: &[u32], _: &[u32], _: u32, _: u32) -> f64 {
+    0.0
 }
 
 /// The figures of one configuration (`settings`, or the per-pixel reference
@@ -181,7 +188,10 @@ pub fn run(options: &Options) -> Result<(), String> {
     }
     configs.push(Config { name: "intro", width: 1920, height: 1080, times: seconds, thesis: false });
     let squares: &[u32] = if options.quick { &QUICK_SQUARES } else { &SQUARES };
-    let with_flip = !options.quick;
+    let with_flip = !options.quick && cfg!(feature = "flip");
+    if !options.quick && !with_flip {
+        println!("(no ꟻLIP column: build with `--features flip`, which needs a C++ compiler)");
+    }
     println!("raytro bench{}: {}", if options.quick { " --quick" } else { "" }, machine());
     println!("{}", header_line());
     let mut rows = Vec::new();
@@ -230,7 +240,13 @@ pub fn run(options: &Options) -> Result<(), String> {
         let path = options.out.join(name);
         std::fs::write(&path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
     };
-    write("bench.md", markdown(&rows, options.quick))?;
+    let command = format!(
+        "cargo run --release{} -- bench{} --out {}",
+        if cfg!(feature = "flip") { " --features flip" } else { "" },
+        if options.quick { " --quick" } else { "" },
+        options.out.display()
+    );
+    write("bench.md", markdown(&rows, options.quick, &command))?;
     write("bench.csv", csv(&rows))?;
     write("speed-error.svg", svg(&rows))?;
     println!("wrote {}", ["bench.md", "bench.csv", "speed-error.svg"].map(|f| options.out.join(f).display().to_string()).join(", "));
@@ -299,11 +315,11 @@ pub fn verdicts(rows: &[Row]) -> Vec<String> {
     out
 }
 
-fn markdown(rows: &[Row], quick: bool) -> String {
+fn markdown(rows: &[Row], quick: bool, command: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# raytro bench{}\n", if quick { " (quick)" } else { "" });
     let _ = writeln!(s, "Machine: {}.  ", machine());
-    let _ = writeln!(s, "Command: `cargo run --release -- bench{}`. Times are whole frames on all cores", if quick { " --quick" } else { "" });
+    let _ = writeln!(s, "Command: `{command}`. Times are whole frames on all cores");
     let _ = writeln!(s, "(timeline evaluation, tracing, filling, text), median and 95th percentile over");
     let _ = writeln!(s, "every moment and repeat; errors are against the per-pixel reference of the same");
     let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");

@@ -64,7 +64,10 @@ fn every_instruction_set_gives_identical_frames() {
     let all = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
     let isas: Vec<Isa> = all.into_iter().filter(|isa| isa.supported()).collect();
     for isa in all.iter().filter(|isa| !isa.supported()) {
-        eprintln!("SKIPPED part: this CPU has no {}", isa.name());
+        // Straight to stderr, past the harness's capture (which hides
+        // `eprintln!` of a passing test): a skip must show in the summary.
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "SKIPPED part of every_instruction_set_gives_identical_frames: this CPU has no {}", isa.name());
     }
     for time in moments(&t).into_iter().step_by(2) {
         let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &settings(8, Rule::Improved, isa)).0).collect();
