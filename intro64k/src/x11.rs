@@ -139,6 +139,7 @@ union XEvent {
 // Constants of X.h / Xlib.h.
 const KEY_PRESS: c_int = 2;
 const KEY_RELEASE: c_int = 3;
+const FOCUS_IN: c_int = 9;
 const EXPOSE: c_int = 12;
 const CONFIGURE_NOTIFY: c_int = 22;
 const CLIENT_MESSAGE: c_int = 33;
@@ -146,6 +147,7 @@ const KEY_PRESS_MASK: c_long = 1 << 0;
 const KEY_RELEASE_MASK: c_long = 1 << 1;
 const EXPOSURE_MASK: c_long = 1 << 15;
 const STRUCTURE_NOTIFY_MASK: c_long = 1 << 17;
+const FOCUS_CHANGE_MASK: c_long = 1 << 21;
 const SUBSTRUCTURE_NOTIFY_MASK: c_long = 1 << 19;
 const SUBSTRUCTURE_REDIRECT_MASK: c_long = 1 << 20;
 const TRUE_COLOR: c_int = 4;
@@ -275,9 +277,9 @@ pub struct Window {
     width: u32,
     height: u32,
     canvas: Option<Canvas>,
-    /// Keys down, one bit per keycode (`XQueryKeymap`'s layout): a press of
-    /// a key already down is its auto-repeat, or a key held since before
-    /// the window opened, and does nothing.
+    /// Keys down, one bit per keycode (`XQueryKeymap`'s layout), read anew
+    /// when the window gets the focus: a press of a key already down is its
+    /// auto-repeat, or a key held since before, and does nothing.
     down: [u8; 32],
 }
 
@@ -325,11 +327,10 @@ impl Window {
             (x.XChangeProperty)(display, window, atom(c"_NET_WM_PID"), XA_CARDINAL, 32, PROP_MODE_REPLACE, (&raw const pid).cast(), 1);
             let mut wm_delete = atom(c"WM_DELETE_WINDOW");
             (x.XSetWMProtocols)(display, window, &mut wm_delete, 1);
-            (x.XSelectInput)(display, window, KEY_PRESS_MASK | KEY_RELEASE_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK);
+            let input = KEY_PRESS_MASK | KEY_RELEASE_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK | FOCUS_CHANGE_MASK;
+            (x.XSelectInput)(display, window, input);
             // Auto-repeat as presses alone, without a release between them.
             (x.XkbSetDetectableAutoRepeat)(display, 1, null_mut());
-            let mut down = [0; 32];
-            (x.XQueryKeymap)(display, down.as_mut_ptr());
             (x.XMapWindow)(display, window);
             let shm = Xext::load().filter(|e| (e.XShmQueryExtension)(display) != 0);
             // Both limits are in 4-byte units; 0 means no BIG-REQUESTS.
@@ -353,7 +354,7 @@ impl Window {
                 width,
                 height,
                 canvas: None,
-                down,
+                down: [0; 32],
             })
         }
     }
@@ -377,6 +378,9 @@ impl Window {
                 let mut e = XEvent { pad: [0; 24] };
                 (self.x.XNextEvent)(d, &mut e);
                 match e.kind {
+                    FOCUS_IN => {
+                        (self.x.XQueryKeymap)(d, self.down.as_mut_ptr());
+                    }
                     KEY_PRESS | KEY_RELEASE => {
                         let code = e.key.keycode as usize & 255;
                         let (byte, bit) = (&mut self.down[code / 8], 1 << (code % 8));
