@@ -1,8 +1,9 @@
 //! The player in a real window, on Xvfb with openbox: the held frame equals
 //! `raytro render` of the same size, F and W switch fullscreen, Esc and the
 //! close button quit with 0, the intro ends (or loops) on the clock, a
-//! `--timeline` file reloads, and without a display the player says so in
-//! one line. Where Xvfb is not installed the window tests say SKIPPED.
+//! `--timeline` file reloads, keys held at launch do nothing, a 16-bit
+//! display and no display at all are one plain line each. Where Xvfb is not
+//! installed the window tests say SKIPPED, or fail under `RAYTRO_REQUIRE_X`.
 
 mod support;
 

@@ -1,6 +1,7 @@
 //! The packed 64 KiB executable as a user runs it: its window on Xvfb with
 //! openbox shows the frame `raytro render` makes, F covers the screen, W
-//! restores the window, Esc and the close button quit with 0, no display is
+//! restores the window, Esc and the close button quit with 0, keys held at
+//! launch do nothing, the window has WM_CLASS and _NET_WM_PID, no display is
 //! one line and exit 1; and frames rendered through its code path (`--frame`,
 //! no display needed) equal the player's. `cargo xtask test` builds the file
 //! first; without Xvfb the window tests say SKIPPED.
