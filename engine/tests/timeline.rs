@@ -144,14 +144,22 @@ fn shots_are_chosen_by_time_and_gaps_are_black() {
     assert_eq!(t.eval(1e9).shot, Some(1));
 }
 
+/// Evaluation keeps no state: moments taken in any order, with music levels
+/// in between, are the ones taken in order. A cache or a cursor kept from
+/// call to call would break this.
 #[test]
-fn evaluation_is_a_pure_function_of_time() {
+fn evaluation_out_of_order_equals_evaluation_in_order() {
     let t = Timeline::parse(SMALL).unwrap();
-    let a = t.eval(6.25);
-    let _ = t.eval(1.0);
-    let _ = t.eval(19.0);
-    let b = t.eval(6.25);
-    assert_eq!(a.scene, b.scene);
+    let times: Vec<f32> = (0..=84).map(|i| i as f32 * 0.25).collect();
+    let in_order: Vec<_> = times.iter().map(|&time| t.eval(time)).collect();
+    // A fixed permutation: stride 37 through 85 moments.
+    for k in 0..times.len() {
+        let i = k * 37 % times.len();
+        let _ = t.eval_synced(times[times.len() - 1 - i], 1.0);
+        let m = t.eval(times[i]);
+        assert_eq!(m.scene, in_order[i].scene, "t = {}", times[i]);
+        assert_eq!(m.texts, in_order[i].texts, "t = {}", times[i]);
+    }
 }
 
 #[test]
@@ -185,6 +193,14 @@ fn errors_name_line_column_and_reason() {
         ("shot \"a\" -1 1\n", 1, 10, "cannot be negative", "-1"),
         ("# nothing but a comment\n", 2, 1, "no shots", ""),
         ("shot \"a\" 0 1\n  camera\n    eye 0 0 0 extra\n", 3, 15, "unknown camera property", "extra"),
+        ("shot \"a\" 0 1\n  fade in -1\n", 2, 11, "cannot be negative", "-1"),
+        ("shot \"a\" 0 1\n  text \"x\" 0 2e6\n", 2, 14, "times are 0 to 1e6", "2e6"),
+        ("shot \"a\" 0 8b\n", 1, 12, "need a `bpm` line", "8b"),
+        ("shot \"a\" 0 1\nbpm 120\n", 2, 1, "before the first shot", "bpm"),
+        ("bpm 0\nshot \"a\" 0 1\n", 1, 5, "the tempo is 1 to 1000", "0"),
+        ("bpm 120 3.5\nshot \"a\" 0 1\n", 1, 9, "whole number of beats per bar", "3.5"),
+        ("shot \"a\" 0 4 bars\n", 1, 14, "unexpected extra word", "bars"),
+        ("shot \"a\" 0 1\n  camera\n    at 2x fov 50\n", 3, 8, "expected a time", "2x"),
         // Columns count characters, not bytes.
         ("shot \"é\" 0 1\n  camera\n    fov x\n", 3, 9, "expected a number", "x"),
     ];
@@ -217,4 +233,155 @@ fn limits_are_errors_not_crashes() {
         src += &format!("    at {i} fov 50\n");
     }
     assert!(Timeline::parse(&src).unwrap_err().message.contains("too many keyframes"));
+}
+
+/// The example of issue 15 and its kin: values the renderer cannot use are
+/// errors where they are written, not infinities or NaNs at some moment.
+#[test]
+fn values_out_of_range_are_errors_at_their_place() {
+    let cases: &[(&str, u32, u32, &str, &str)] = &[
+        ("shot \"a\" 0 10\n  camera\n    fov 3e38\n    at 2 fov -3e38\n", 3, 9, "field of view is 1 to 179", "3e38"),
+        ("shot \"a\" 0 10\n  camera\n    fov 50\n    at 2 fov -3e38\n", 4, 14, "field of view is 1 to 179", "-3e38"),
+        ("shot \"a\" 0 1\n  camera\n    fov 180\n", 3, 9, "field of view", "180"),
+        ("shot \"a\" 0 1\n  camera\n    fov 0\n", 3, 9, "field of view", "0"),
+        ("shot \"a\" 0 1\n  camera\n    eye 0 3e38 0\n", 3, 11, "coordinates are -1e7 to 1e7", "3e38"),
+        ("shot \"a\" 0 1\n  camera\n    target -2e7 0 0\n", 3, 12, "coordinates", "-2e7"),
+        ("shot \"a\" 0 1\n  camera\n    sky 0 0 0\n", 3, 5, "at least 0.01 long", "sky"),
+        ("shot \"a\" 0 1\n  camera\n    sky 0 1e30 0\n", 3, 11, "direction components", "1e30"),
+        ("shot \"a\" 0 1\n  light\n    position 1e30 0 0\n", 3, 14, "coordinates", "1e30"),
+        ("shot \"a\" 0 1\n  light\n    color 1 -1 1\n", 3, 13, "colours are 0 to 1000", "-1"),
+        ("shot \"a\" 0 1\n  light\n    color 1 1 3e38\n", 3, 15, "colours", "3e38"),
+        ("shot \"a\" 0 1\n  light\n    radius -1\n", 3, 12, "radius is 0 to 1e7", "-1"),
+        ("shot \"a\" 0 1\n  light\n    pulse 1000\n", 3, 11, "pulse is 0 to 100", "1000"),
+        ("material m\nshot \"a\" 0 1\n  sphere m\n    radius 0\n", 4, 12, "lengths are 0.001 to 1e7", "0"),
+        ("material m\nshot \"a\" 0 1\n  sphere m\n    radius -3e38\n", 4, 12, "lengths", "-3e38"),
+        ("material m\nshot \"a\" 0 1\n  sphere m\n    center 0 0 -1e38\n", 4, 16, "coordinates", "-1e38"),
+        ("material m\nshot \"a\" 0 1\n  plane m\n    size 0 5\n", 4, 10, "lengths", "0"),
+        ("material m\nshot \"a\" 0 1\n  plane m\n    normal 0 0 0\n", 4, 5, "at least 0.01 long", "normal"),
+        ("material m\n  ior 0\nshot \"a\" 0 1\n", 2, 7, "index of refraction", "0"),
+        ("material m\n  shininess -5\nshot \"a\" 0 1\n", 2, 13, "Phong exponent", "-5"),
+        ("material m\n  reflect 1.5\nshot \"a\" 0 1\n", 2, 11, "fractions are 0 to 1", "1.5"),
+        ("material m\n  checker -1\nshot \"a\" 0 1\n", 2, 11, "checker cell", "-1"),
+        ("material m\nshot \"a\" 0 1\n  material m\n    at 1 color 1e30 0 0\n", 4, 16, "colours", "1e30"),
+        ("shot \"a\" 0 1\n  background 0 0 -1\n", 2, 18, "colours", "-1"),
+        ("shot \"a\" 0 1\n  text \"x\" 0 1\n    size 0\n", 3, 10, "text sizes", "0"),
+        ("shot \"a\" 0 1\n  text \"x\" 0 1\n    position 1e30 0\n", 3, 14, "text positions", "1e30"),
+        ("shot \"a\" 0 3e38\n", 1, 12, "times are 0 to 1e6", "3e38"),
+        // The path between keys: a normal turned through zero, a radius whose
+        // spline dips below zero.
+        ("material m\nshot \"a\" 0 9\n  plane m\n    normal 0 1 0\n    at 2 normal 0 -1 0\n", 5, 10, "too close to zero", "normal"),
+        ("shot \"a\" 0 9\n  camera\n    sky 1 1 0\n    at 2 sky -1 -1 0 ease inout\n", 4, 10, "too close to zero", "sky"),
+        (
+            "material m\nshot \"a\" 0 9\n  sphere m\n    radius 1\n    at 1 radius 0.01 ease spline\n    at 2 radius 0.01 ease spline\n",
+            6,
+            10,
+            "spline overshoots",
+            "radius",
+        ),
+    ];
+    for &(src, line, column, reason, found) in cases {
+        let e = match Timeline::parse(src) {
+            Ok(_) => panic!("parsed, but should fail with `{reason}`:\n{src}"),
+            Err(e) => e,
+        };
+        let got = format!("{}:{}: {} `{}`", e.line, e.column, e.message, e.found(src));
+        assert!(
+            e.line == line && e.column == column && e.message.contains(reason) && e.found(src) == found,
+            "expected {line}:{column}: {reason} `{found}`, got {got}\n--- source ---\n{src}"
+        );
+    }
+}
+
+/// Keys at the ends of every property's range, joined by every ease, give
+/// finite values inside the range at every moment tried. (Two keys a track:
+/// a spline through a third key at the end of a range would overshoot it,
+/// which is an error of its own.)
+#[test]
+fn keys_at_the_ends_of_their_ranges_interpolate_inside_them() {
+    let eases = ["linear", "in", "out", "inout", "hold", "spline"];
+    for ease in eases {
+        let src = format!(
+            "material m\nshot \"a\" 0 10\n  camera\n    eye 1e7 -1e7 1e7  target -1e7 1e7 -1e7  fov 1  sky 1000 1000 -1000\n\
+             \x20   at 3 eye -1e7 1e7 -1e7  target 1e7 -1e7 1e7  fov 179  sky 1000 1000 1000 ease {ease}\n\
+             \x20 sphere m\n    center 1e7 1e7 1e7  radius 1e7\n    at 1 center -1e7 -1e7 -1e7 radius 0.001 ease {ease}\n\
+             \x20 plane m\n    size 1e7 0.001  normal 0.01 0 0\n    at 4 size 0.001 1e7  normal 0.01 0.01 0 ease {ease}\n\
+             \x20 light\n    color 1000 0 1000  pulse 100\n    at 4 color 0 1000 0  pulse 0 ease {ease}\n"
+        );
+        let t = Timeline::parse(&src).unwrap_or_else(|e| panic!("{ease}: {}:{}: {} `{}`", e.line, e.column, e.message, e.found(&src)));
+        for i in 0..=2000 {
+            let time = i as f32 * 0.005;
+            for level in [0.0, 1.0] {
+                let s = t.eval_synced(time, level).scene;
+                let c = s.camera;
+                assert!(c.eye.abs().max_element() <= 1e7 && c.target.abs().max_element() <= 1e7, "{ease} at {time}: {c:?}");
+                assert!((1.0..=179.0).contains(&c.fov) && c.sky.length() >= 0.01 && c.sky.is_finite(), "{ease} at {time}: {c:?}");
+                match s.objects[0].shape {
+                    Shape::Sphere { center, radius } => {
+                        assert!(center.abs().max_element() <= 1e7 && (1e-3..=1e7).contains(&radius), "{ease} at {time}: {center} {radius}")
+                    }
+                    _ => unreachable!(),
+                }
+                match s.objects[1].shape {
+                    Shape::Plane { size, normal, .. } => {
+                        assert!(size.min_element() >= 1e-3 && size.max_element() <= 1e7 && normal.length() >= 0.01, "{ease} at {time}: {size} {normal}")
+                    }
+                    _ => unreachable!(),
+                }
+                let l = s.lights[0].color;
+                assert!(l.is_finite() && l.min_element() >= 0.0 && l.max_element() <= 1000.0 * 101.0, "{ease} at {time}: {l}");
+            }
+        }
+    }
+}
+
+#[test]
+fn times_in_beats_and_bars_follow_the_tempo() {
+    let src = "bpm 120\nshot \"a\" 0 4bar\n  camera\n    fov 10\n    at 2b fov 20\n    at 1bar fov 30\nshot \"b\" 4bar 6bar\n  fade in 1b\n";
+    let t = Timeline::parse(src).unwrap();
+    let tempo = t.tempo.unwrap();
+    assert_eq!((tempo.bpm, tempo.beats_per_bar), (120.0, 4.0));
+    assert_eq!((t.shots[0].end, t.shots[1].start, t.shots[1].end, t.shots[1].fade_in), (8.0, 8.0, 12.0, 0.5));
+    let fov = |time: f32| t.eval(time).scene.camera.fov;
+    assert_eq!((fov(0.5), fov(1.0), fov(1.5), fov(2.0)), (15.0, 20.0, 25.0, 30.0));
+    // Three beats to the bar, 90 beats a minute: a bar is 2 s.
+    let t = Timeline::parse("bpm 90 3\nshot \"a\" 1.5bar 3bar\n").unwrap();
+    assert_eq!((t.shots[0].start, t.shots[0].end), (3.0, 6.0));
+    // Seconds may say so.
+    let t = Timeline::parse("shot \"a\" 0.5s 2s\n").unwrap();
+    assert_eq!((t.shots[0].start, t.shots[0].end), (0.5, 2.0));
+}
+
+#[test]
+fn a_pulsing_light_follows_the_music_level() {
+    let src = "shot \"a\" 0 10\n  light\n    color 0.5 0.25 1  pulse 2\n  light\n    color 0.5 0.5 0.5\n";
+    let t = Timeline::parse(src).unwrap();
+    let colors = |level: f32| {
+        let s = t.eval_synced(1.0, level).scene;
+        (s.lights[0].color, s.lights[1].color)
+    };
+    assert_eq!(colors(0.0), (Vec3::new(0.5, 0.25, 1.0), Vec3::splat(0.5)), "silence: the keyed colour");
+    assert_eq!(colors(0.25), (Vec3::new(0.75, 0.375, 1.5), Vec3::splat(0.5)), "1 + 2 × 0.25; the other light does not pulse");
+    assert_eq!(colors(1.0).0, Vec3::new(1.5, 0.75, 3.0));
+    assert_eq!(t.eval(1.0).scene, t.eval_synced(1.0, 0.0).scene, "eval is the level-0 evaluation");
+    assert_eq!(colors(7.0), colors(1.0), "levels above 1 count as 1");
+    assert_eq!(colors(f32::NAN), colors(0.0), "NaN counts as silence");
+    assert_eq!(colors(-1.0), colors(0.0));
+}
+
+#[test]
+fn invalid_utf8_and_oversized_sources_are_located_errors() {
+    // A Latin-1 é inside a text on line 3.
+    let src = b"shot \"a\" 0 1\n  camera\n  text \"caf\xe9\" 0 1\n";
+    let e = Timeline::parse_bytes(src).unwrap_err();
+    assert_eq!((e.line, e.column), (3, 12), "{}", e.message);
+    assert!(e.message.contains("invalid UTF-8"), "{}", e.message);
+    // Columns count characters before it.
+    let e = Timeline::parse_bytes(&["# ééé".as_bytes(), b"\xff\n"].concat()).unwrap_err();
+    assert_eq!((e.line, e.column), (1, 6));
+    // One byte over the limit, all spaces.
+    let big = vec![b' '; raytro_engine::timeline::MAX_SOURCE_BYTES + 1];
+    let e = Timeline::parse_bytes(&big).unwrap_err();
+    assert!(e.message.contains("longer than 1 MiB"), "{}", e.message);
+    assert_eq!((e.line, e.column), (1, raytro_engine::timeline::MAX_SOURCE_BYTES as u32 + 1));
+    assert!(Timeline::parse_bytes(include_bytes!("../../assets/intro.timeline")).is_ok());
 }

@@ -1,17 +1,22 @@
 //! The timeline: shots, keyframed properties with easing, fades and text,
 //! parsed from the text format of `docs/timeline.md`. Evaluating it at a time
-//! `t` is a pure function: nothing is stepped from frame to frame, so any
-//! moment can be rendered, seeked or tested on its own.
+//! `t` (and a music level that is itself a function of `t`) is a pure
+//! function: nothing is stepped from frame to frame, so any moment can be
+//! rendered, seeked or tested on its own. Every value it yields lies in its
+//! property's range (`props`), so every scene is finite and drawable.
 
+mod check;
 mod ease;
 mod parse;
+pub mod props;
 
 pub use ease::Ease;
-pub use parse::{decimal, Error};
+pub use parse::{decimal, Error, MAX_SOURCE_BYTES};
 
 use crate::fixed::List;
-use crate::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
+use crate::scene::{Material, Object, Scene};
 use glam::{Vec2, Vec3};
+use props::Table;
 
 /// Limits of one timeline.
 pub const MAX_SHOTS: usize = 32;
@@ -29,37 +34,6 @@ pub const MAX_STRING_BYTES: usize = 4096;
 pub struct Span {
     pub start: u32,
     pub len: u32,
-}
-
-/// A keyed property. The timeline's property names map to these per block
-/// kind (see `parse::PROPS`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum Prop {
-    #[default]
-    Eye,
-    Target,
-    Sky,
-    Fov,
-    Center,
-    Radius,
-    Normal,
-    Size,
-    Position,
-    Color,
-    Color2,
-    Checker,
-    Ambient,
-    Diffuse,
-    Specular,
-    Shininess,
-    Reflect,
-    Refract,
-    Ior,
-    Background,
-    Zenith,
-    AmbientLight,
-    TextSize,
-    Fade,
 }
 
 /// What a block of a shot describes.
@@ -88,7 +62,8 @@ pub struct Entity {
 
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Track {
-    pub prop: Prop,
+    /// Index of the property's row in its kind's table (`props`).
+    pub prop: u8,
     /// Range of `Timeline::keys`, sorted by time.
     pub first_key: u16,
     pub keys: u16,
@@ -123,9 +98,25 @@ pub struct MaterialDef {
     pub material: Material,
 }
 
+/// The music's tempo, for times in beats and bars.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tempo {
+    pub bpm: f32,
+    pub beats_per_bar: f32,
+}
+
+impl Tempo {
+    /// Seconds of `beats` beats.
+    pub fn seconds(&self, beats: f32) -> f32 {
+        (beats as f64 * 60.0 / self.bpm as f64) as f32
+    }
+}
+
 /// A parsed timeline. It owns its names and texts, so it outlives its source.
 #[derive(Clone, Debug)]
 pub struct Timeline {
+    /// Set by a `bpm` line.
+    pub tempo: Option<Tempo>,
     /// Names and texts, UTF-8, addressed by [`Span`]s.
     strings: List<u8, MAX_STRING_BYTES>,
     pub materials: List<MaterialDef, { crate::scene::MAX_MATERIALS }>,
@@ -165,6 +156,12 @@ impl Timeline {
         parse::parse(src)
     }
 
+    /// Parses a timeline file's bytes: too long a file or invalid UTF-8 is an
+    /// error at its line and column too.
+    pub fn parse_bytes(src: &[u8]) -> Result<Timeline, Error> {
+        parse::parse_bytes(src)
+    }
+
     /// The name or text at `span`.
     pub fn str(&self, span: Span) -> &str {
         let bytes = &self.strings[span.start as usize..][..span.len as usize];
@@ -197,8 +194,16 @@ impl Timeline {
         }
     }
 
-    /// The moment at intro time `t`.
+    /// The moment at intro time `t`, without music (level 0).
     pub fn eval(&self, t: f32) -> Moment<'_> {
+        self.eval_synced(t, 0.0)
+    }
+
+    /// The moment at intro time `t` while the music's sync signal is at
+    /// `level` (0 to 1, say the kick drum's envelope at `t`; outside is
+    /// taken as the nearest end, NaN as 0). Lights with a `pulse` follow it.
+    pub fn eval_synced(&self, t: f32, level: f32) -> Moment<'_> {
+        let level = if level > 0.0 { level.min(1.0) } else { 0.0 };
         let mut scene = Scene { background: Vec3::ZERO, zenith: Vec3::ZERO, ..Scene::default() };
         for m in self.materials.iter() {
             let _ = scene.materials.push(m.material);
@@ -214,82 +219,66 @@ impl Timeline {
         let local = (t - shot.start).clamp(0.0, duration);
         moment.shot = Some(shot_index);
         moment.shot_time = local;
-        let s = &mut moment.scene;
-        s.fade = fade(local, duration, shot.fade_in, shot.fade_out);
-        let entities = &self.entities[shot.first_entity as usize..][..shot.entities as usize];
-        for e in entities {
-            let value = |prop: Prop, default: [f32; 3]| self.value(e, prop, local).unwrap_or(default);
-            let v3 = |prop: Prop, default: Vec3| Vec3::from(value(prop, default.into()));
-            let v1 = |prop: Prop, default: f32| value(prop, [default; 3])[0];
-            match e.kind {
-                Kind::Shot => {
-                    s.background = v3(Prop::Background, s.background);
-                    s.zenith = v3(Prop::Zenith, s.background);
-                    s.ambient = v3(Prop::AmbientLight, s.ambient);
-                }
-                Kind::Camera => {
-                    let d = Camera::default();
-                    s.camera = Camera {
-                        eye: v3(Prop::Eye, d.eye),
-                        target: v3(Prop::Target, d.target),
-                        sky: v3(Prop::Sky, d.sky),
-                        fov: v1(Prop::Fov, d.fov),
-                    };
-                }
-                Kind::Sphere { material } => {
-                    let shape = Shape::Sphere { center: v3(Prop::Center, Vec3::ZERO), radius: v1(Prop::Radius, 1.0) };
-                    let _ = s.objects.push(Object { shape, material });
-                }
-                Kind::Plane { material } => {
-                    let size = value(Prop::Size, [10.0; 3]);
-                    let shape = Shape::Plane {
-                        center: v3(Prop::Center, Vec3::ZERO),
-                        normal: v3(Prop::Normal, Vec3::Y),
-                        size: Vec2::new(size[0], size[1]),
-                    };
-                    let _ = s.objects.push(Object { shape, material });
-                }
-                Kind::Light => {
-                    let d = Light::default();
-                    let light = Light {
-                        position: v3(Prop::Position, d.position),
-                        color: v3(Prop::Color, d.color),
-                        radius: v1(Prop::Radius, d.radius),
-                    };
-                    let _ = s.lights.push(light);
-                }
-                Kind::Material { material } => {
-                    let m = &mut s.materials[material as usize];
-                    *m = animate_material(*m, |p, d| self.value(e, p, local).map_or(d, |v| v[0]), |p, d| {
-                        self.value(e, p, local).map_or(d, Vec3::from)
-                    });
-                }
-                Kind::Text { text, from, to } => {
-                    if local < from || local >= to {
-                        continue;
-                    }
-                    let ramp = v1(Prop::Fade, 0.5);
-                    let alpha = if ramp > 0.0 { ((local - from) / ramp).min((to - local) / ramp).clamp(0.0, 1.0) } else { 1.0 };
-                    let p = value(Prop::Position, [0.5, 0.5, 0.0]);
-                    let _ = moment.texts.push(Text {
-                        text: self.str(text),
-                        position: Vec2::new(p[0], p[1]),
-                        size: v1(Prop::TextSize, 0.08),
-                        color: v3(Prop::Color, Vec3::ONE),
-                        alpha,
-                    });
-                }
-            }
+        moment.scene.fade = fade(local, duration, shot.fade_in, shot.fade_out);
+        for e in &self.entities[shot.first_entity as usize..][..shot.entities as usize] {
+            self.add(&mut moment, e, local, level);
         }
         moment
     }
 
-    /// The value of `prop` of entity `e` at shot time `t`, if it is keyed.
-    fn value(&self, e: &Entity, prop: Prop, t: f32) -> Option<[f32; 3]> {
-        let tracks = &self.tracks[e.first_track as usize..][..e.tracks as usize];
-        let track = tracks.iter().find(|tr| tr.prop == prop)?;
-        let keys = &self.keys[track.first_key as usize..][..track.keys as usize];
-        Some(sample(keys, t))
+    /// Adds what block `e` shows at shot time `local` to `moment`.
+    fn add<'a>(&'a self, moment: &mut Moment<'a>, e: &Entity, local: f32, level: f32) {
+        let s = &mut moment.scene;
+        match e.kind {
+            Kind::Shot => {
+                let look = self.build(&props::SHOT, e, local);
+                s.background = look.background;
+                s.zenith = look.zenith.unwrap_or(look.background);
+                s.ambient = look.ambient;
+            }
+            Kind::Camera => s.camera = self.build(&props::CAMERA, e, local),
+            Kind::Sphere { material } => {
+                let _ = s.objects.push(Object { shape: self.build(&props::SPHERE, e, local), material });
+            }
+            Kind::Plane { material } => {
+                let _ = s.objects.push(Object { shape: self.build(&props::PLANE, e, local), material });
+            }
+            Kind::Light => {
+                let lamp = self.build(&props::LIGHT, e, local);
+                let mut light = lamp.light;
+                light.color *= 1.0 + lamp.pulse * level;
+                let _ = s.lights.push(light);
+            }
+            Kind::Material { material } => {
+                let m = &mut s.materials[material as usize];
+                *m = self.animate(&props::MATERIAL, e, *m, local);
+            }
+            Kind::Text { text, from, to } => {
+                if local < from || local >= to {
+                    return;
+                }
+                let style = self.build(&props::TEXT, e, local);
+                let ramp = style.fade;
+                let alpha = if ramp > 0.0 { ((local - from) / ramp).min((to - local) / ramp).clamp(0.0, 1.0) } else { 1.0 };
+                let text = self.str(text);
+                let _ = moment.texts.push(Text { text, position: style.position, size: style.size, color: style.color, alpha });
+            }
+        }
+    }
+
+    /// What block `e` describes at shot time `t`: its kind's defaults, then its tracks.
+    fn build<T: Copy>(&self, table: &Table<T>, e: &Entity, t: f32) -> T {
+        self.animate(table, e, table.defaults(), t)
+    }
+
+    /// `item` with the tracks of block `e` at shot time `t` applied.
+    fn animate<T>(&self, table: &Table<T>, e: &Entity, mut item: T, t: f32) -> T {
+        for track in &self.tracks[e.first_track as usize..][..e.tracks as usize] {
+            let row = &table.rows[track.prop as usize];
+            let keys = &self.keys[track.first_key as usize..][..track.keys as usize];
+            (row.apply)(&mut item, row.range.clamp(sample(keys, t)));
+        }
+        item
     }
 }
 
@@ -325,25 +314,4 @@ pub fn sample(keys: &[Key], t: f32) -> [f32; 3] {
 fn fade(local: f32, duration: f32, fade_in: f32, fade_out: f32) -> f32 {
     let ramp = |x: f32, len: f32| if len > 0.0 { (x / len).clamp(0.0, 1.0) } else { 1.0 };
     ramp(local, fade_in) * ramp(duration - local, fade_out)
-}
-
-/// Applies the keyed properties of a material block to `m`.
-fn animate_material(m: Material, v1: impl Fn(Prop, f32) -> f32, v3: impl Fn(Prop, Vec3) -> Vec3) -> Material {
-    let scale = match m.texture {
-        Texture::Checker { scale } => scale,
-        Texture::Plain => 0.0,
-    };
-    let scale = v1(Prop::Checker, scale);
-    Material {
-        color: v3(Prop::Color, m.color),
-        color2: v3(Prop::Color2, m.color2),
-        texture: if scale > 0.0 { Texture::Checker { scale } } else { Texture::Plain },
-        ambient: v1(Prop::Ambient, m.ambient),
-        diffuse: v1(Prop::Diffuse, m.diffuse),
-        specular: v1(Prop::Specular, m.specular),
-        shininess: v1(Prop::Shininess, m.shininess),
-        reflection: v1(Prop::Reflect, m.reflection),
-        refraction: v1(Prop::Refract, m.refraction),
-        ior: v1(Prop::Ior, m.ior),
-    }
 }

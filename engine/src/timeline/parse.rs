@@ -1,9 +1,16 @@
 //! Parser of the timeline text format (`docs/timeline.md`): one command per
 //! line, `#` comments, blocks opened by a keyword and continued by property
-//! lines, optionally keyed with `at TIME` and eased with `ease NAME`.
+//! lines, optionally keyed with `at TIME` and eased with `ease NAME`. Every
+//! value is checked against its property's range (`props`) where it is read,
+//! and the path between keys once the file is read (`check`).
 
+use super::check::segment_in_range;
+use super::props::{self, Info, Range, MIN_DIRECTION, SECONDS};
 use super::*;
 use crate::scene::{MAX_LIGHTS, MAX_OBJECTS};
+
+/// Longest timeline source, bytes.
+pub const MAX_SOURCE_BYTES: usize = 1 << 20;
 
 /// A parse error: where, and why. `found` is the offending token, if any.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -20,6 +27,16 @@ impl Error {
     pub fn found<'a>(&self, src: &'a str) -> &'a str {
         src.get(self.found.start as usize..(self.found.start + self.found.len) as usize).unwrap_or("")
     }
+
+    /// An error at byte `at` of `src`, which need not be valid UTF-8: the
+    /// column counts the characters (the bytes that start one) before it.
+    fn at(src: &[u8], at: usize, len: usize, message: &'static str) -> Error {
+        let before = &src[..at.min(src.len())];
+        let line_start = before.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        let line = before.iter().filter(|&&b| b == b'\n').count() as u32 + 1;
+        let column = before[line_start..].iter().filter(|&&b| b & 0xc0 != 0x80).count() as u32 + 1;
+        Error { line, column, message, found: Span { start: at as u32, len: len as u32 } }
+    }
 }
 
 /// Tokens on one line, at most.
@@ -32,35 +49,6 @@ struct Token<'a> {
     /// Byte offset in the source.
     start: usize,
 }
-
-struct PropDef {
-    name: &'static str,
-    prop: Prop,
-    arity: usize,
-}
-
-const fn p(name: &'static str, prop: Prop, arity: usize) -> PropDef {
-    PropDef { name, prop, arity }
-}
-
-const SHOT: &[PropDef] = &[p("background", Prop::Background, 3), p("zenith", Prop::Zenith, 3), p("ambient", Prop::AmbientLight, 3)];
-const CAMERA: &[PropDef] = &[p("eye", Prop::Eye, 3), p("target", Prop::Target, 3), p("sky", Prop::Sky, 3), p("fov", Prop::Fov, 1)];
-const SPHERE: &[PropDef] = &[p("center", Prop::Center, 3), p("radius", Prop::Radius, 1)];
-const PLANE: &[PropDef] = &[p("center", Prop::Center, 3), p("normal", Prop::Normal, 3), p("size", Prop::Size, 2)];
-const LIGHT: &[PropDef] = &[p("position", Prop::Position, 3), p("color", Prop::Color, 3), p("radius", Prop::Radius, 1)];
-const MATERIAL: &[PropDef] = &[
-    p("color", Prop::Color, 3),
-    p("color2", Prop::Color2, 3),
-    p("checker", Prop::Checker, 1),
-    p("ambient", Prop::Ambient, 1),
-    p("diffuse", Prop::Diffuse, 1),
-    p("specular", Prop::Specular, 1),
-    p("shininess", Prop::Shininess, 1),
-    p("reflect", Prop::Reflect, 1),
-    p("refract", Prop::Refract, 1),
-    p("ior", Prop::Ior, 1),
-];
-const TEXT: &[PropDef] = &[p("position", Prop::Position, 2), p("size", Prop::TextSize, 1), p("color", Prop::Color, 3), p("fade", Prop::Fade, 1)];
 
 /// The block property lines apply to.
 #[derive(Clone, Copy, PartialEq)]
@@ -76,7 +64,7 @@ enum Block {
 #[derive(Clone, Copy, Default)]
 struct RawTrack {
     entity: u16,
-    prop: Prop,
+    prop: Info,
     /// Time of the latest key, to reject keys out of order.
     last_t: f32,
 }
@@ -85,6 +73,8 @@ struct RawTrack {
 struct RawKey {
     track: u16,
     key: Key,
+    /// The property's name on the key's line, where errors about it point.
+    at: Span,
 }
 
 struct Parser<'a> {
@@ -95,24 +85,36 @@ struct Parser<'a> {
     shot_entity: Option<usize>,
     tracks: List<RawTrack, MAX_TRACKS>,
     keys: List<RawKey, MAX_KEYS>,
-    line: u32,
     line_start: usize,
 }
 
+/// [`parse`] of a file's bytes: its length and encoding checked first.
+pub fn parse_bytes(src: &[u8]) -> Result<Timeline, Error> {
+    if src.len() > MAX_SOURCE_BYTES {
+        return Err(Error::at(src, MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
+    }
+    match core::str::from_utf8(src) {
+        Ok(s) => parse(s),
+        Err(e) => Err(Error::at(src, e.valid_up_to(), 0, "invalid UTF-8: a timeline is UTF-8 text")),
+    }
+}
+
 pub fn parse(src: &str) -> Result<Timeline, Error> {
-    let mut p = Parser {
-        src,
-        tl: Timeline { strings: List::new(), materials: List::new(), shots: List::new(), entities: List::new(), tracks: List::new(), keys: List::new() },
-        block: Block::Top,
-        shot_entity: None,
+    if src.len() > MAX_SOURCE_BYTES {
+        return Err(Error::at(src.as_bytes(), MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
+    }
+    let tl = Timeline {
+        tempo: None,
+        strings: List::new(),
+        materials: List::new(),
+        shots: List::new(),
+        entities: List::new(),
         tracks: List::new(),
         keys: List::new(),
-        line: 0,
-        line_start: 0,
     };
+    let mut p = Parser { src, tl, block: Block::Top, shot_entity: None, tracks: List::new(), keys: List::new(), line_start: 0 };
     let mut offset = 0;
     for line in src.split('\n') {
-        p.line += 1;
         p.line_start = offset;
         offset += line.len() + 1;
         let tokens = p.tokenize(line)?;
@@ -123,17 +125,13 @@ pub fn parse(src: &str) -> Result<Timeline, Error> {
     if p.tl.shots.is_empty() {
         return Err(p.error_at(src.len(), "the timeline has no shots", ""));
     }
-    p.finish();
+    p.finish()?;
     Ok(p.tl)
 }
 
 impl<'a> Parser<'a> {
     fn error_at(&self, start: usize, message: &'static str, found: &str) -> Error {
-        let src = self.src;
-        let line_start = src[..start.min(src.len())].rfind('\n').map_or(0, |i| i + 1);
-        let line = src[..line_start].matches('\n').count() as u32 + 1;
-        let column = src[line_start..start.min(src.len())].chars().count() as u32 + 1;
-        Error { line, column, message, found: Span { start: start as u32, len: found.len() as u32 } }
+        Error::at(self.src.as_bytes(), start, found.len(), message)
     }
 
     fn error(&self, t: &Token, message: &'static str) -> Error {
@@ -185,120 +183,200 @@ impl<'a> Parser<'a> {
         }
     }
 
+    /// A number in `range`.
+    fn number_in(&self, t: &Token, range: &Range) -> Result<f32, Error> {
+        let v = self.number(t)?;
+        if range.contains(v) { Ok(v) } else { Err(self.error(t, range.message)) }
+    }
+
+    /// A time: seconds (`2.5` or `2.5s`), or with a tempo beats (`16b`) or bars (`4bar`).
+    fn time(&self, t: &Token) -> Result<f32, Error> {
+        let (digits, beats) = match (t.text.strip_suffix("bar"), t.text.strip_suffix('b'), t.text.strip_suffix('s')) {
+            (Some(d), _, _) => (d, self.tl.tempo.map(|m| m.beats_per_bar)),
+            (_, Some(d), _) => (d, Some(1.0)),
+            (_, _, Some(d)) => (d, None),
+            _ => (t.text, None),
+        };
+        let v = match decimal(digits) {
+            Some(v) if !t.quoted => v,
+            _ => return Err(self.error(t, "expected a time: seconds, or beats (`16b`) or bars (`4bar`) after a `bpm` line")),
+        };
+        let seconds = match (beats, self.tl.tempo) {
+            (None, _) => v,
+            (Some(_), None) => return Err(self.error(t, "beats and bars need a `bpm` line before the first shot")),
+            (Some(per), Some(tempo)) => tempo.seconds(v * per),
+        };
+        if seconds < 0.0 {
+            return Err(self.error(t, "times cannot be negative"));
+        }
+        if !SECONDS.contains(seconds) {
+            return Err(self.error(t, SECONDS.message));
+        }
+        Ok(seconds)
+    }
+
     /// The token after `i`, or an error about it missing.
     fn next<'t>(&self, tokens: &'t [Token<'a>], i: usize, what: &'static str) -> Result<&'t Token<'a>, Error> {
         tokens.get(i + 1).ok_or_else(|| self.missing(&tokens[i], what))
     }
 
+    /// An error if the line goes on after `n` tokens.
+    fn end(&self, tokens: &[Token<'a>], n: usize) -> Result<(), Error> {
+        match tokens.get(n) {
+            Some(t) => Err(self.error(t, "unexpected extra word")),
+            None => Ok(()),
+        }
+    }
+
     fn command(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
         let head = &tokens[0];
         let in_shot = self.shot_entity.is_some();
-        let expect_end = |p: &Self, n: usize| match tokens.get(n) {
-            Some(t) => Err(p.error(t, "unexpected extra word")),
-            None => Ok(()),
-        };
         match head.text {
             _ if head.quoted => Err(self.error(head, "expected a command, not a string")),
-            "material" => {
-                let name = self.next(tokens, 0, "expected a material name")?;
-                expect_end(self, 2)?;
-                if in_shot {
-                    let material = self.material(name)?;
-                    self.entity(head, Kind::Material { material })
-                } else {
-                    if self.tl.materials.iter().any(|m| self.tl.str(m.name) == name.text) {
-                        return Err(self.error(name, "a material of this name is already defined"));
-                    }
-                    let def = MaterialDef { name: self.intern(name)?, material: Material::default() };
-                    let i = self.tl.materials.push(def).map_err(|_| self.error(name, "too many materials (16 at most)"))?;
-                    self.block = Block::Definition(i);
-                    Ok(())
-                }
-            }
-            "shot" => {
-                let name = self.next(tokens, 0, "expected a shot name")?;
-                let start = self.number(self.next(tokens, 1, "expected the shot's start time")?)?;
-                let end_token = self.next(tokens, 2, "expected the shot's end time")?;
-                let end = self.number(end_token)?;
-                expect_end(self, 4)?;
-                if start < 0.0 {
-                    return Err(self.error(&tokens[2], "times cannot be negative"));
-                }
-                if end <= start {
-                    return Err(self.error(end_token, "a shot must end after it starts"));
-                }
-                if let Some(prev) = self.tl.shots.last()
-                    && start < prev.end
-                {
-                    return Err(self.error(&tokens[2], "a shot cannot start before the previous shot ends"));
-                }
-                let first_entity = self.tl.entities.len() as u16;
-                let shot = Shot { name: self.intern(name)?, start, end, fade_in: 0.0, fade_out: 0.0, first_entity, entities: 0 };
-                self.tl.shots.push(shot).map_err(|_| self.error(head, "too many shots (32 at most)"))?;
-                let e = self.push_entity(head, Kind::Shot)?;
-                self.shot_entity = Some(e);
-                self.block = Block::Entity(e);
-                Ok(())
-            }
+            "bpm" => self.bpm(tokens),
+            "material" if in_shot => self.animate_material(tokens),
+            "material" => self.define_material(tokens),
+            "shot" => self.shot(tokens),
+            "fade" if !in_shot => Err(self.error(head, "fades belong inside a shot")),
             "camera" | "light" | "sphere" | "plane" | "text" if !in_shot => Err(self.error(head, "this block belongs inside a shot")),
-            "camera" => {
-                expect_end(self, 1)?;
-                if self.shot_entities().iter().any(|e| e.kind == Kind::Camera) {
-                    return Err(self.error(head, "a shot has only one camera"));
-                }
-                self.entity(head, Kind::Camera)
-            }
-            "light" => {
-                expect_end(self, 1)?;
-                if self.shot_entities().iter().filter(|e| e.kind == Kind::Light).count() >= MAX_LIGHTS {
-                    return Err(self.error(head, "too many lights in this shot (4 at most)"));
-                }
-                self.entity(head, Kind::Light)
-            }
-            "sphere" | "plane" => {
-                let material = self.material(self.next(tokens, 0, "expected a material name")?)?;
-                expect_end(self, 2)?;
-                let objects = self.shot_entities().iter().filter(|e| matches!(e.kind, Kind::Sphere { .. } | Kind::Plane { .. }));
-                if objects.count() >= MAX_OBJECTS {
-                    return Err(self.error(head, "too many objects in this shot (16 at most)"));
-                }
-                let kind = if head.text == "sphere" { Kind::Sphere { material } } else { Kind::Plane { material } };
-                self.entity(head, kind)
-            }
-            "text" => {
-                let text = self.next(tokens, 0, "expected the text in quotes")?;
-                if !text.quoted {
-                    return Err(self.error(text, "expected the text in quotes"));
-                }
-                let from = self.number(self.next(tokens, 1, "expected the time the text appears")?)?;
-                let to_token = self.next(tokens, 2, "expected the time the text disappears")?;
-                let to = self.number(to_token)?;
-                expect_end(self, 4)?;
-                if to <= from {
-                    return Err(self.error(to_token, "text must disappear after it appears"));
-                }
-                let text = self.intern(text)?;
-                self.entity(head, Kind::Text { text, from, to })
-            }
-            "fade" => {
-                let which = self.next(tokens, 0, "expected `in` or `out`")?;
-                let seconds = self.number(self.next(tokens, 1, "expected the fade's length in seconds")?)?;
-                expect_end(self, 3)?;
-                if !in_shot {
-                    return Err(self.error(head, "fades belong inside a shot"));
-                }
-                let fade_in = match which.text {
-                    "in" => true,
-                    "out" => false,
-                    _ => return Err(self.error(which, "expected `in` or `out`")),
-                };
-                if let Some(shot) = self.tl.shots.last_mut() {
-                    *(if fade_in { &mut shot.fade_in } else { &mut shot.fade_out }) = seconds.max(0.0);
-                }
-                Ok(())
-            }
+            "camera" => self.camera(tokens),
+            "light" => self.light(tokens),
+            "sphere" | "plane" => self.object(tokens),
+            "text" => self.text(tokens),
+            "fade" => self.fade(tokens),
             _ => self.properties(tokens),
         }
+    }
+
+    /// `bpm BEATS_PER_MINUTE [BEATS_PER_BAR]`, once, before the first shot.
+    fn bpm(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let head = &tokens[0];
+        if !self.tl.shots.is_empty() || self.tl.tempo.is_some() {
+            return Err(self.error(head, "one `bpm` line, before the first shot"));
+        }
+        let bpm = self.number_in(self.next(tokens, 0, "expected beats per minute")?, &props::BPM)?;
+        let beats_per_bar = match tokens.get(2) {
+            Some(t) => {
+                let n = self.number_in(t, &props::BEATS_PER_BAR)?;
+                if n != (n as u32) as f32 {
+                    return Err(self.error(t, props::BEATS_PER_BAR.message));
+                }
+                n
+            }
+            None => 4.0,
+        };
+        self.end(tokens, 3)?;
+        self.tl.tempo = Some(Tempo { bpm, beats_per_bar });
+        self.block = Block::Top;
+        Ok(())
+    }
+
+    /// `material NAME` before the shots: a definition.
+    fn define_material(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let name = self.next(tokens, 0, "expected a material name")?;
+        self.end(tokens, 2)?;
+        if self.tl.materials.iter().any(|m| self.tl.str(m.name) == name.text) {
+            return Err(self.error(name, "a material of this name is already defined"));
+        }
+        let def = MaterialDef { name: self.intern(name)?, material: props::MATERIAL.defaults() };
+        let i = self.tl.materials.push(def).map_err(|_| self.error(name, "too many materials (16 at most)"))?;
+        self.block = Block::Definition(i);
+        Ok(())
+    }
+
+    /// `material NAME` inside a shot: animates a definition.
+    fn animate_material(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let name = self.next(tokens, 0, "expected a material name")?;
+        self.end(tokens, 2)?;
+        let material = self.material(name)?;
+        self.entity(&tokens[0], Kind::Material { material })
+    }
+
+    /// `shot "NAME" START END`
+    fn shot(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let head = &tokens[0];
+        let name = self.next(tokens, 0, "expected a shot name")?;
+        let start = self.time(self.next(tokens, 1, "expected the shot's start time")?)?;
+        let end_token = self.next(tokens, 2, "expected the shot's end time")?;
+        let end = self.time(end_token)?;
+        self.end(tokens, 4)?;
+        if end <= start {
+            return Err(self.error(end_token, "a shot must end after it starts"));
+        }
+        if let Some(prev) = self.tl.shots.last()
+            && start < prev.end
+        {
+            return Err(self.error(&tokens[2], "a shot cannot start before the previous shot ends"));
+        }
+        let first_entity = self.tl.entities.len() as u16;
+        let shot = Shot { name: self.intern(name)?, start, end, fade_in: 0.0, fade_out: 0.0, first_entity, entities: 0 };
+        self.tl.shots.push(shot).map_err(|_| self.error(head, "too many shots (32 at most)"))?;
+        let e = self.push_entity(head, Kind::Shot)?;
+        self.shot_entity = Some(e);
+        self.block = Block::Entity(e);
+        Ok(())
+    }
+
+    fn camera(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        self.end(tokens, 1)?;
+        if self.shot_entities().iter().any(|e| e.kind == Kind::Camera) {
+            return Err(self.error(&tokens[0], "a shot has only one camera"));
+        }
+        self.entity(&tokens[0], Kind::Camera)
+    }
+
+    fn light(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        self.end(tokens, 1)?;
+        if self.shot_entities().iter().filter(|e| e.kind == Kind::Light).count() >= MAX_LIGHTS {
+            return Err(self.error(&tokens[0], "too many lights in this shot (4 at most)"));
+        }
+        self.entity(&tokens[0], Kind::Light)
+    }
+
+    /// `sphere MATERIAL` or `plane MATERIAL`
+    fn object(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let head = &tokens[0];
+        let material = self.material(self.next(tokens, 0, "expected a material name")?)?;
+        self.end(tokens, 2)?;
+        let objects = self.shot_entities().iter().filter(|e| matches!(e.kind, Kind::Sphere { .. } | Kind::Plane { .. }));
+        if objects.count() >= MAX_OBJECTS {
+            return Err(self.error(head, "too many objects in this shot (16 at most)"));
+        }
+        let kind = if head.text == "sphere" { Kind::Sphere { material } } else { Kind::Plane { material } };
+        self.entity(head, kind)
+    }
+
+    /// `text "STRING" FROM TO`
+    fn text(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let text = self.next(tokens, 0, "expected the text in quotes")?;
+        if !text.quoted {
+            return Err(self.error(text, "expected the text in quotes"));
+        }
+        let from = self.time(self.next(tokens, 1, "expected the time the text appears")?)?;
+        let to_token = self.next(tokens, 2, "expected the time the text disappears")?;
+        let to = self.time(to_token)?;
+        self.end(tokens, 4)?;
+        if to <= from {
+            return Err(self.error(to_token, "text must disappear after it appears"));
+        }
+        let text = self.intern(text)?;
+        self.entity(&tokens[0], Kind::Text { text, from, to })
+    }
+
+    /// `fade in SECONDS` or `fade out SECONDS`
+    fn fade(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+        let which = self.next(tokens, 0, "expected `in` or `out`")?;
+        let seconds = self.time(self.next(tokens, 1, "expected the fade's length in seconds")?)?;
+        self.end(tokens, 3)?;
+        let fade_in = match which.text {
+            "in" => true,
+            "out" => false,
+            _ => return Err(self.error(which, "expected `in` or `out`")),
+        };
+        if let Some(shot) = self.tl.shots.last_mut() {
+            *(if fade_in { &mut shot.fade_in } else { &mut shot.fade_out }) = seconds;
+        }
+        Ok(())
     }
 
     fn shot_entities(&self) -> &[Entity] {
@@ -338,11 +416,7 @@ impl<'a> Parser<'a> {
         let mut i = 0;
         let mut t = 0.0;
         if tokens[0].text == "at" {
-            let time = self.next(tokens, 0, "expected a time after `at`")?;
-            t = self.number(time)?;
-            if t < 0.0 {
-                return Err(self.error(time, "times cannot be negative"));
-            }
+            t = self.time(self.next(tokens, 0, "expected a time after `at`")?)?;
             i = 2;
         }
         let mut ease = Ease::Linear;
@@ -360,61 +434,73 @@ impl<'a> Parser<'a> {
         let keyed = i == 2 || ease != Ease::Linear;
         while i < end {
             let name = &tokens[i];
-            let (target, def) = self.lookup(name)?;
-            let mut value = [0.0; 3];
-            for (k, v) in value.iter_mut().enumerate().take(def.arity) {
-                let tok = tokens[..end].get(i + 1 + k).ok_or_else(|| self.missing(&tokens[i + k], "expected a number"))?;
-                *v = self.number(tok)?;
-            }
-            if def.arity == 1 {
-                value = [value[0]; 3];
-            }
+            let (target, prop) = self.lookup(name)?;
+            let value = self.values(&tokens[..end], i, &prop)?;
             match target {
                 Block::Definition(m) => {
                     if keyed {
                         return Err(self.error(&tokens[0], "material definitions are static: animate one with `material NAME` inside a shot"));
                     }
-                    let m = &mut self.tl.materials[m].material;
-                    *m = animate_material(*m, |p, d| if p == def.prop { value[0] } else { d }, |p, d| {
-                        if p == def.prop { Vec3::from(value) } else { d }
-                    });
+                    (props::MATERIAL.rows[prop.index as usize].apply)(&mut self.tl.materials[m].material, value);
                 }
-                Block::Entity(e) => self.key(e, def.prop, Key { t, value, ease }, name)?,
+                Block::Entity(e) => self.key(e, prop, Key { t, value, ease }, name)?,
                 Block::Top => unreachable!("lookup never resolves to Top"),
             }
-            i += 1 + def.arity;
+            i += 1 + prop.arity as usize;
         }
         Ok(())
     }
 
-    /// The block and definition of property `name`: the current block's, else
-    /// the current shot's own.
-    fn lookup(&self, name: &Token) -> Result<(Block, &'static PropDef), Error> {
-        let table = |b: Block| -> (&'static [PropDef], &'static str) {
-            match b {
-                Block::Top => (&[], "unknown command"),
-                Block::Definition(_) => (MATERIAL, "unknown material property"),
-                Block::Entity(e) => match self.tl.entities[e].kind {
-                    Kind::Shot => (SHOT, "unknown command or shot property"),
-                    Kind::Camera => (CAMERA, "unknown camera property"),
-                    Kind::Sphere { .. } => (SPHERE, "unknown sphere property"),
-                    Kind::Plane { .. } => (PLANE, "unknown plane property"),
-                    Kind::Light => (LIGHT, "unknown light property"),
-                    Kind::Material { .. } => (MATERIAL, "unknown material property"),
-                    Kind::Text { .. } => (TEXT, "unknown text property"),
-                },
-            }
-        };
-        let find = |b: Block| table(b).0.iter().find(|d| d.name == name.text).map(|d| (b, d));
-        let (_, message) = table(self.block);
-        find(self.block)
-            .or_else(|| self.shot_entity.and_then(|e| find(Block::Entity(e))))
-            .ok_or_else(|| self.error(name, message))
+    /// The values of property `prop` named at `tokens[i]`, each in its range.
+    fn values(&self, tokens: &[Token<'a>], i: usize, prop: &Info) -> Result<[f32; 3], Error> {
+        let mut value = [0.0; 3];
+        for k in 0..prop.arity as usize {
+            let tok = tokens.get(i + 1 + k).ok_or_else(|| self.missing(&tokens[i + k], "expected a number"))?;
+            value[k] = self.number_in(tok, &prop.range)?;
+        }
+        if prop.arity == 1 {
+            value = [value[0]; 3];
+        }
+        if prop.range.direction && Vec3::from(value).length() < MIN_DIRECTION {
+            return Err(self.error(&tokens[i], "a direction must be at least 0.01 long"));
+        }
+        Ok(value)
     }
 
-    fn key(&mut self, entity: usize, prop: Prop, key: Key, at: &Token) -> Result<(), Error> {
+    /// The block and definition of property `name`: the current block's, else
+    /// the current shot's own.
+    fn lookup(&self, name: &Token) -> Result<(Block, Info), Error> {
+        let find = |b: Block| {
+            match b {
+                Block::Top => None,
+                Block::Definition(_) => props::find_material(name.text),
+                Block::Entity(e) => props::find(&self.tl.entities[e].kind, name.text),
+            }
+            .map(|info| (b, info))
+        };
+        find(self.block).or_else(|| self.shot_entity.and_then(|e| find(Block::Entity(e)))).ok_or_else(|| self.error(name, self.unknown()))
+    }
+
+    /// The error for a property the current block does not have.
+    fn unknown(&self) -> &'static str {
+        match self.block {
+            Block::Top => "unknown command",
+            Block::Definition(_) => "unknown material property",
+            Block::Entity(e) => match self.tl.entities[e].kind {
+                Kind::Shot => "unknown command or shot property",
+                Kind::Camera => "unknown camera property",
+                Kind::Sphere { .. } => "unknown sphere property",
+                Kind::Plane { .. } => "unknown plane property",
+                Kind::Light => "unknown light property",
+                Kind::Material { .. } => "unknown material property",
+                Kind::Text { .. } => "unknown text property",
+            },
+        }
+    }
+
+    fn key(&mut self, entity: usize, prop: Info, key: Key, at: &Token) -> Result<(), Error> {
         let e = entity as u16;
-        let track = match self.tracks.iter().position(|t| t.entity == e && t.prop == prop) {
+        let track = match self.tracks.iter().position(|t| t.entity == e && t.prop.index == prop.index) {
             Some(i) => i,
             None => self.tracks.push(RawTrack { entity: e, prop, last_t: key.t }).map_err(|_| self.error(at, "too many properties (1024 at most)"))?,
         };
@@ -422,12 +508,14 @@ impl<'a> Parser<'a> {
             return Err(self.error(at, "keyframe is earlier than the previous key of this property"));
         }
         self.tracks[track].last_t = key.t;
-        self.keys.push(RawKey { track: track as u16, key }).map_err(|_| self.error(at, "too many keyframes (2048 at most)"))?;
+        let at = Span { start: at.start as u32, len: at.text.len() as u32 };
+        self.keys.push(RawKey { track: track as u16, key, at }).map_err(|_| self.error_at(at.start as usize, "too many keyframes (2048 at most)", ""))?;
         Ok(())
     }
 
-    /// Groups tracks by entity and keys by track, in file order.
-    fn finish(&mut self) {
+    /// Groups tracks by entity and keys by track, in file order, and checks
+    /// the path between every two keys.
+    fn finish(&mut self) -> Result<(), Error> {
         // Tracks ordered by (entity, creation order).
         let mut order: List<u16, MAX_TRACKS> = List::new();
         for i in 0..self.tracks.len() {
@@ -453,16 +541,35 @@ impl<'a> Parser<'a> {
                 k += 1;
             }
             let raw = self.tracks[old as usize];
-            let _ = self.tl.tracks.push(Track { prop: raw.prop, first_key: first_key as u16, keys: (k - first_key) as u16 });
+            self.check_path(&keys[first_key..k], &raw.prop)?;
+            let _ = self.tl.tracks.push(Track { prop: raw.prop.index, first_key: first_key as u16, keys: (k - first_key) as u16 });
             let entity = &mut self.tl.entities[raw.entity as usize];
             if entity.tracks == 0 {
                 entity.first_track = new as u16;
             }
             entity.tracks += 1;
         }
+        Ok(())
+    }
+
+    /// Checks the path of one track, whose keys are the latest `order.len()`
+    /// of the timeline (`order` holds their indices among the raw keys).
+    fn check_path(&self, order: &[(u16, u16)], prop: &Info) -> Result<(), Error> {
+        let keys = &self.tl.keys[self.tl.keys.len() - order.len()..];
+        for n in 1..keys.len() {
+            if !segment_in_range(keys, n, &prop.range, prop.arity as usize) {
+                let at = self.keys[order[n].1 as usize].at;
+                let message = if prop.range.direction {
+                    "this direction comes too close to zero on the way to this key (add a key between)"
+                } else {
+                    "the spline overshoots the range of this property on the way to this key (add a key or ease it otherwise)"
+                };
+                return Err(Error::at(self.src.as_bytes(), at.start as usize, at.len as usize, message));
+            }
+        }
+        Ok(())
     }
 }
-
 
 /// A finite decimal number: `[+-]digits[.digits][(e|E)[+-]digits]` with at
 /// least one digit before the exponent. Small on purpose: `str::parse::<f32>`
