@@ -2,7 +2,8 @@
 //! into the binary) or a file given with `--timeline`, watched for changes so
 //! a scene can be edited while it plays.
 
-use raytro_engine::timeline::{Error, Timeline};
+use raytro_engine::timeline::{Error, Timeline, MAX_SOURCE_BYTES};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
 
@@ -14,20 +15,26 @@ pub const BUILTIN: &str = include_str!("../assets/intro.timeline");
 /// The built-in timeline. `build.rs` parses the same text and fails the build
 /// on any error, so this cannot fail at run time.
 pub fn builtin() -> Timeline {
-    Timeline::parse(BUILTIN).unwrap_or_else(|e| unreachable!("{}", describe(BUILTIN_PATH, BUILTIN, &e)))
+    Timeline::parse(BUILTIN).unwrap_or_else(|e| unreachable!("{}", describe(BUILTIN_PATH, BUILTIN.as_bytes(), &e)))
 }
 
 /// `file:line:column: reason`, with the offending word quoted.
-pub fn describe(path: &str, src: &str, e: &Error) -> String {
-    let found = e.found(src);
+pub fn describe(path: &str, src: &[u8], e: &Error) -> String {
+    // The offending word is a token of a line that was read, so it is UTF-8.
+    let span = e.found.start as usize..(e.found.start + e.found.len) as usize;
+    let found = src.get(span).and_then(|b| std::str::from_utf8(b).ok()).unwrap_or("");
     let found = if found.is_empty() { String::new() } else { format!(" `{found}`") };
     format!("{path}:{}:{}: {}{found}", e.line, e.column, e.message)
 }
 
-/// Reads and parses a timeline file; the error is one line.
+/// Reads and parses a timeline file; the error is one line. At most one
+/// byte past the size limit is read, so `/dev/zero` fails at once.
 pub fn load(path: &Path) -> Result<Timeline, String> {
-    let src = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the timeline: {e}", path.display()))?;
-    Timeline::parse(&src).map_err(|e| describe(&path.display().to_string(), &src, &e))
+    let mut src = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_SOURCE_BYTES as u64 + 1).read_to_end(&mut src))
+        .map_err(|e| format!("{}: cannot read the timeline: {e}", path.display()))?;
+    Timeline::parse_bytes(&src).map_err(|e| describe(&path.display().to_string(), &src, &e))
 }
 
 /// Where the timeline comes from.
