@@ -20,7 +20,7 @@ use std::time::{Duration, SystemTime};
 
 /// Cases per property test: enough to find what the corpus holds, few
 /// enough for `cargo test`.
-const CASES: u32 = 192;
+const CASES: u32 = 256;
 
 /// `RAYTRO_FUZZ_CASES=N` runs more cases; with `RAYTRO_FUZZ_COLLECT=DIR` the
 /// failing inputs are written to DIR instead of failing the test (to grow the corpus).
@@ -148,22 +148,24 @@ fn failure(kind: &str, src: &[u8], message: String) -> Result<(), TestCaseError>
 
 /// Parses `src` from a file; the outcome must be one located error or a
 /// finite scene at every probe time.
-fn check_file(name: &str, src: &[u8]) -> Result<(), String> {
+fn check_file(name: &str, src: &[u8], level: f32) -> Result<(), String> {
     let path = temp(name);
     std::fs::write(&path, src).unwrap();
     let result = load(&path);
     std::fs::remove_file(&path).ok();
-    check_outcome(&path, result)
+    check_outcome(&path, result, level)
 }
 
-fn check_outcome(path: &Path, result: Result<Timeline, String>) -> Result<(), String> {
+/// The outcome of loading `path`, the scenes evaluated with the music at `level`.
+fn check_outcome(path: &Path, result: Result<Timeline, String>, level: f32) -> Result<(), String> {
     let timeline = match result {
         Err(e) => return located(path, &e),
         Ok(t) => t,
     };
     for (i, t) in probe_times(&timeline).into_iter().enumerate() {
-        let m = timeline.eval(t);
+        let m = timeline.eval_synced(t, level);
         finite_moment(&m).map_err(|e| format!("t = {t}: {e}"))?;
+        finite_moment(&timeline.eval(t)).map_err(|e| format!("t = {t}, no music: {e}"))?;
         // The JSON of a few of them.
         if i % 8 == 0
             && let Some(at) = find_null(&scene_at(&timeline, t), "")
@@ -192,26 +194,27 @@ fn located(path: &Path, e: &str) -> Result<(), String> {
 
 // Structural generation.
 
-/// Numbers as a hostile user writes them: extreme, tiny, negative, at the
-/// edges of f32, in every notation.
+/// Numbers as a hostile user writes them: mostly plain, often extreme,
+/// tiny, negative, at the edges of f32, in every notation.
 fn number() -> impl Strategy<Value = String> {
     prop_oneof![
-        3 => prop::sample::select(vec![
-            "0", "-0", "1", "-1", "0.5", "2", "10", "90", "179.9", "180", "360", "1e-30", "-1e-30", "1e-45", "1e-3", "1e3",
-            "1e7", "-1e7", "1e30", "-1e30", "3e38", "-3e38", "3.4028235e38", "-3.4028235e38", "1.17549435e-38", "16777217",
+        4 => prop::sample::select(vec!["0", "0.5", "1", "2", "0.1", "10", "45", "0.01", "1000", "1e7", "0.001", "-0.5", "3"]).prop_map(String::from),
+        2 => prop::sample::select(vec![
+            "-0", "-1", "179.9", "180", "360", "1e-30", "-1e-30", "1e-45", "1e-3", "1e3", "-1e7", "1.0000001e7", "1e30", "-1e30",
+            "3e38", "-3e38", "3.4028235e38", "-3.4028235e38", "1.17549435e-38", "16777217", "100", "100.00001",
         ])
         .prop_map(String::from),
-        2 => (-1e3f32..1e3).prop_map(|x| format!("{x}")),
+        2 => (-20.0f32..20.0).prop_map(|x| format!("{x}")),
         1 => any::<f32>().prop_filter("finite", |x| x.is_finite()).prop_map(|x| format!("{x:e}")),
     ]
 }
 
-/// Times: odd ones, in seconds and (with a tempo) in beats or bars.
+/// Times: odd ones, in seconds and in beats or bars (an error without a tempo).
 fn time() -> impl Strategy<Value = String> {
     prop_oneof![
-        4 => prop::sample::select(vec!["0", "0", "1", "2", "5", "1e-30", "1e-7", "0.1", "1000000", "1e30", "3e38", "16b", "4bar", "0.5b"])
+        4 => prop::sample::select(vec!["0", "0", "1", "2", "5", "1e-30", "1e-7", "0.1", "1000000", "1e30", "3e38", "16b", "4bar", "0.5b", "2s", "1e6b"])
             .prop_map(String::from),
-        3 => (0.0f32..20.0).prop_map(|x| format!("{x}")),
+        4 => (0.0f32..20.0).prop_map(|x| format!("{x}")),
         1 => number(),
     ]
 }
@@ -228,83 +231,138 @@ fn text() -> impl Strategy<Value = String> {
     ]
 }
 
-const PROPS: &[(&str, &[(&str, usize)])] = &[
-    ("camera", &[("eye", 3), ("target", 3), ("sky", 3), ("fov", 1)]),
-    ("sphere m0", &[("center", 3), ("radius", 1)]),
-    ("plane m1", &[("center", 3), ("normal", 3), ("size", 2)]),
-    ("light", &[("position", 3), ("color", 3), ("radius", 1)]),
+/// Block headers and their properties: name, arity and the range a tame
+/// timeline keeps to (`docs/timeline.md`).
+type Prop = (&'static str, usize, f32, f32);
+const PROPS: &[(&str, &[Prop])] = &[
+    ("camera", &[("eye", 3, -1e7, 1e7), ("target", 3, -1e7, 1e7), ("sky", 3, -1e3, 1e3), ("fov", 1, 1.0, 179.0)]),
+    ("sphere m0", &[("center", 3, -1e7, 1e7), ("radius", 1, 1e-3, 1e7)]),
+    ("plane m1", &[("center", 3, -1e7, 1e7), ("normal", 3, -1e3, 1e3), ("size", 2, 1e-3, 1e7)]),
+    ("light", &[("position", 3, -1e7, 1e7), ("color", 3, 0.0, 1e3), ("radius", 1, 0.0, 1e7), ("pulse", 1, 0.0, 100.0)]),
     (
         "material m0",
         &[
-            ("color", 3),
-            ("color2", 3),
-            ("checker", 1),
-            ("ambient", 1),
-            ("diffuse", 1),
-            ("specular", 1),
-            ("shininess", 1),
-            ("reflect", 1),
-            ("refract", 1),
-            ("ior", 1),
+            ("color", 3, 0.0, 1e3),
+            ("color2", 3, 0.0, 1e3),
+            ("checker", 1, 0.0, 1e6),
+            ("ambient", 1, 0.0, 1e3),
+            ("diffuse", 1, 0.0, 1e3),
+            ("specular", 1, 0.0, 1e3),
+            ("shininess", 1, 1.0, 1e4),
+            ("reflect", 1, 0.0, 1.0),
+            ("refract", 1, 0.0, 1.0),
+            ("ior", 1, 0.05, 100.0),
         ],
     ),
+    ("text \"日本語 HELLO 🦀\" 0 1e6", &[("position", 2, -10.0, 10.0), ("size", 1, 1e-3, 10.0), ("color", 3, 0.0, 1e3), ("fade", 1, 0.0, 1e6)]),
 ];
 
-/// A property line of block `b`: `[at TIME] NAME VALUES [ease E]`.
-fn property_line(b: usize) -> impl Strategy<Value = String> {
-    let props = PROPS[b].1;
-    (prop::sample::select(props.to_vec()), prop::collection::vec(number(), 3), prop::option::of(time()), ease()).prop_map(
-        |((name, arity), values, at, ease)| {
-            let at = at.map_or(String::new(), |t| format!("at {t} "));
-            let ease = if at.is_empty() { "" } else { ease };
-            format!("    {at}{name} {}{ease}\n", values[..arity].join(" "))
-        },
-    )
+/// A number in `lo..=hi` that stresses it: the ends, next to them, the
+/// middle, anywhere, and anywhere on a log scale.
+fn in_range(lo: f32, hi: f32) -> BoxedStrategy<String> {
+    let span = (hi - lo).max(f32::MIN_POSITIVE);
+    prop_oneof![
+        3 => prop::sample::select(vec![lo, hi, lo + span * 1e-7, hi - span * 1e-7, (lo + hi) * 0.5, lo.max(0.0).min(hi)]),
+        2 => lo..=hi,
+        1 => (-30.0f32..0.0).prop_map(move |e| (lo + span * 10f32.powf(e)).min(hi)),
+    ]
+    .prop_map(|x| format!("{x}"))
+    .boxed()
 }
 
-fn block() -> impl Strategy<Value = String> {
+/// A property line of block `b`: `[at TIME] NAME VALUES [ease E]`; wild
+/// values anywhere, tame ones in the property's range.
+fn property_line(b: usize, wild: bool) -> impl Strategy<Value = (Prop, Vec<String>, &'static str)> {
+    prop::sample::select(PROPS[b].1.to_vec()).prop_flat_map(move |p| {
+        let value = if wild { number().boxed() } else { in_range(p.2, p.3) };
+        (Just(p), prop::collection::vec(value, 3), ease())
+    })
+}
+
+/// A block: its header and property lines, keyed at times that grow by `dt`
+/// (in beats when `beats`), or at wild times.
+fn block(wild: bool) -> impl Strategy<Value = String> {
+    let lines = (0..PROPS.len()).prop_flat_map(move |b| {
+        let keyed = prop::sample::select(vec![0.0f32, 0.0, 1e-7, 0.25, 2.0, 1e5]);
+        (Just(b), prop::collection::vec((property_line(b, wild), prop::option::of(time())), 0..6), keyed, any::<bool>())
+    });
     prop_oneof![
-        5 => (0..PROPS.len()).prop_flat_map(|b| prop::collection::vec(property_line(b), 0..6).prop_map(move |lines| format!("  {}\n{}", PROPS[b].0, lines.concat()))),
-        1 => (text(), time(), time(), prop::collection::vec((number(), number()), 0..3)).prop_map(|(s, from, to, keys)| {
-            let mut out = format!("  text \"{s}\" {from} {to}\n");
-            for (i, (a, b)) in keys.iter().enumerate() {
-                out += &format!("    at {i} position {a} {b} size {b} fade {a}\n");
+        6 => lines.prop_map(move |(b, lines, dt, beats)| {
+            let mut out = format!("  {}\n", PROPS[b].0);
+            for (k, (((name, arity, ..), values, ease), wild_time)) in lines.into_iter().enumerate() {
+                let at = match (wild, wild_time) {
+                    (true, Some(t)) => format!("at {t} "),
+                    (true, None) => String::new(),
+                    (false, _) if k == 0 => String::new(),
+                    (false, _) => format!("at {}{} ", k as f32 * dt, if beats { "b" } else { "" }),
+                };
+                let ease = if at.is_empty() { "" } else { ease };
+                out += &format!("    {at}{name} {}{ease}\n", values[..arity].join(" "));
             }
             out
         }),
+        1 => (text(), time(), time()).prop_map(|(s, from, to)| format!("  text \"{s}\" {from} {to}\n")),
         1 => (number(), number(), number()).prop_map(|(r, g, b)| format!("  background {r} {g} {b}  zenith {g} {b} {r}\n  ambient {b} {r} {g}\n")),
         1 => (time(), time()).prop_map(|(a, b)| format!("  fade in {a}\n  fade out {b}\n")),
     ]
 }
 
-fn shot() -> impl Strategy<Value = (String, String, Vec<String>)> {
-    (time(), time(), prop::collection::vec(block(), 0..8))
+/// A shot's start and end (wild, or after the previous one with a length
+/// from a microsecond to days) and its blocks.
+fn shot(wild: bool) -> impl Strategy<Value = (Option<(String, String)>, f32, Vec<String>)> {
+    let times = if wild { prop::option::of((time(), time())).boxed() } else { Just(None).boxed() };
+    (times, prop::sample::select(vec![1e-6f32, 0.5, 5.0, 20.0, 1e5]), prop::collection::vec(block(wild), 0..8))
 }
 
+/// A whole timeline: wild (anything goes, most are errors) or tame (values
+/// at the ends of their ranges, times in order, most parse).
 fn timeline_text() -> impl Strategy<Value = String> {
-    (prop::option::of(number()), prop::collection::vec(shot(), 1..4)).prop_map(|(bpm, shots)| {
-        let mut src = String::new();
-        if let Some(bpm) = bpm {
-            src += &format!("bpm {bpm}\n");
-        }
-        src += "material m0\n  color 1 0 0\nmaterial m1\n  checker 1\n";
-        for (i, (start, end, blocks)) in shots.into_iter().enumerate() {
-            src += &format!("shot \"s{i}\" {start} {end}\n");
-            src += &blocks.concat();
-        }
-        src
+    any::<bool>().prop_flat_map(|wild| {
+        let bpm = if wild {
+            prop::option::of(prop_oneof![4 => prop::sample::select(vec!["120", "90 3", "174", "60 7"]).prop_map(String::from), 1 => number()]).boxed()
+        } else {
+            Just(Some("120".to_string())).boxed()
+        };
+        (bpm, prop::collection::vec(shot(wild), 1..4)).prop_map(|(bpm, shots)| {
+            let mut src = String::new();
+            if let Some(bpm) = bpm {
+                src += &format!("bpm {bpm}\n");
+            }
+            src += "material m0\n  color 1 0 0\nmaterial m1\n  checker 1\n";
+            let mut end = 0.0f32;
+            for (i, (times, length, blocks)) in shots.into_iter().enumerate() {
+                let (start, stop) = times.unwrap_or_else(|| (format!("{end}"), format!("{}", end + length)));
+                end += length;
+                src += &format!("shot \"s{i}\" {start} {stop}\n");
+                src += &blocks.concat();
+            }
+            src
+        })
     })
 }
 
-proptest! {
-    #![proptest_config(config(0x7469_6d65_6c69_6e65))]
-
-    #[test]
-    fn generated_timelines_give_finite_scenes_or_located_errors(src in timeline_text()) {
-        if let Err(e) = check_file("generated.timeline", src.as_bytes()) {
-            failure("generated", src.as_bytes(), format!("{e}\n--- source ---\n{src}"))?;
+/// Generated timelines; at least a tenth of them parse, so the evaluation
+/// is fuzzed as well as the parser.
+#[test]
+fn generated_timelines_give_finite_scenes_or_located_errors() {
+    let parsed = std::sync::atomic::AtomicU32::new(0);
+    let mut runner = proptest::test_runner::TestRunner::new(config(0x7469_6d65_6c69_6e65));
+    let levels = prop_oneof![Just(0.0f32), Just(1.0), 0.0f32..1.0];
+    let result = runner.run(&(timeline_text(), levels), |(src, level)| {
+        if Timeline::parse(&src).is_ok() {
+            parsed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
+        match check_file("generated.timeline", src.as_bytes(), level) {
+            Err(e) => failure("generated", src.as_bytes(), format!("{e}\n--- source ---\n{src}")),
+            Ok(()) => Ok(()),
+        }
+    });
+    if let Err(e) = result {
+        panic!("{e}");
     }
+    let (parsed, cases) = (parsed.into_inner(), runner.config().cases);
+    eprintln!("{parsed} of {cases} generated timelines parse");
+    assert!(parsed * 10 >= cases, "only {parsed} of {cases} generated timelines parse");
 }
 
 /// Byte mutations of the built-in intro: flipped bits, interesting bytes and
@@ -356,7 +414,7 @@ proptest! {
     #[test]
     fn mutated_intros_give_finite_scenes_or_located_errors(ops in mutation()) {
         let src = mutate(raytro::intro::BUILTIN.as_bytes(), &ops);
-        if let Err(e) = check_file("mutated.timeline", &src) {
+        if let Err(e) = check_file("mutated.timeline", &src, 0.75) {
             failure("mutated", &src, format!("{e}\nmutations: {ops:?}"))?;
         }
     }
@@ -385,7 +443,7 @@ fn the_corpus_replays() {
         let path = entry.unwrap().path();
         let src = std::fs::read(&path).unwrap();
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
-        check_file(&name, &src).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        check_file(&name, &src, 1.0).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         n += 1;
     }
     assert!(n >= 10, "the corpus has {n} files");
