@@ -196,6 +196,7 @@ fn errors_name_line_column_and_reason() {
         ("shot \"a\" 0 1\n  fade in -1\n", 2, 11, "cannot be negative", "-1"),
         ("shot \"a\" 0 1\n  text \"x\" 0 2e6\n", 2, 14, "times are 0 to 1e6", "2e6"),
         ("shot \"a\" 0 8b\n", 1, 12, "need a `bpm` line", "8b"),
+        ("shot \"a\" 0 4bar\n", 1, 12, "need a `bpm` line", "4bar"),
         ("shot \"a\" 0 1\nbpm 120\n", 2, 1, "before the first shot", "bpm"),
         ("bpm 0\nshot \"a\" 0 1\n", 1, 5, "the tempo is 1 to 1000", "0"),
         ("bpm 120 3.5\nshot \"a\" 0 1\n", 1, 9, "whole number of beats per bar", "3.5"),

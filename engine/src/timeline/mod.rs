@@ -5,6 +5,7 @@
 //! rendered, seeked or tested on its own. Every value it yields lies in its
 //! property's range (`props`), so every scene is finite and drawable.
 
+#[cfg(feature = "checks")]
 mod check;
 mod ease;
 mod parse;

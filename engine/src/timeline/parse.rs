@@ -2,10 +2,15 @@
 //! line, `#` comments, blocks opened by a keyword and continued by property
 //! lines, optionally keyed with `at TIME` and eased with `ease NAME`. Every
 //! value is checked against its property's range (`props`) where it is read,
-//! and the path between keys once the file is read (`check`).
+//! and the path between keys once the file is read (`check`), unless the
+//! `checks` feature is off (the 64 KiB build, whose timeline is checked when
+//! raytro is built).
 
+#[cfg(feature = "checks")]
 use super::check::segment_in_range;
-use super::props::{self, Info, Range, MIN_DIRECTION, SECONDS};
+#[cfg(feature = "checks")]
+use super::props::SECONDS;
+use super::props::{self, Info, Range, MIN_DIRECTION};
 use super::*;
 use crate::scene::{MAX_LIGHTS, MAX_OBJECTS};
 
@@ -74,6 +79,7 @@ struct RawKey {
     track: u16,
     key: Key,
     /// The property's name on the key's line, where errors about it point.
+    #[cfg_attr(not(feature = "checks"), allow(dead_code))]
     at: Span,
 }
 
@@ -186,29 +192,37 @@ impl<'a> Parser<'a> {
     /// A number in `range`.
     fn number_in(&self, t: &Token, range: &Range) -> Result<f32, Error> {
         let v = self.number(t)?;
-        if range.contains(v) { Ok(v) } else { Err(self.error(t, range.message)) }
+        #[cfg(feature = "checks")]
+        if !range.contains(v) {
+            return Err(self.error(t, range.message));
+        }
+        let _ = range;
+        Ok(v)
     }
 
     /// A time: seconds (`2.5` or `2.5s`), or with a tempo beats (`16b`) or bars (`4bar`).
     fn time(&self, t: &Token) -> Result<f32, Error> {
-        let (digits, beats) = match (t.text.strip_suffix("bar"), t.text.strip_suffix('b'), t.text.strip_suffix('s')) {
-            (Some(d), _, _) => (d, self.tl.tempo.map(|m| m.beats_per_bar)),
-            (_, Some(d), _) => (d, Some(1.0)),
-            (_, _, Some(d)) => (d, None),
-            _ => (t.text, None),
+        // Beats per unit: 0 for seconds, 1 for beats, -1 for bars (of the tempo's length).
+        let (digits, unit) = match (t.text.strip_suffix("bar"), t.text.strip_suffix('b'), t.text.strip_suffix('s')) {
+            (Some(d), _, _) => (d, -1.0),
+            (_, Some(d), _) => (d, 1.0),
+            (_, _, Some(d)) => (d, 0.0),
+            _ => (t.text, 0.0),
         };
         let v = match decimal(digits) {
             Some(v) if !t.quoted => v,
             _ => return Err(self.error(t, "expected a time: seconds, or beats (`16b`) or bars (`4bar`) after a `bpm` line")),
         };
-        let seconds = match (beats, self.tl.tempo) {
-            (None, _) => v,
-            (Some(_), None) => return Err(self.error(t, "beats and bars need a `bpm` line before the first shot")),
-            (Some(per), Some(tempo)) => tempo.seconds(v * per),
+        let seconds = match self.tl.tempo {
+            _ if unit == 0.0 => v,
+            None => return Err(self.error(t, "beats and bars need a `bpm` line before the first shot")),
+            Some(tempo) if unit < 0.0 => tempo.seconds(v * tempo.beats_per_bar),
+            Some(tempo) => tempo.seconds(v),
         };
         if seconds < 0.0 {
             return Err(self.error(t, "times cannot be negative"));
         }
+        #[cfg(feature = "checks")]
         if !SECONDS.contains(seconds) {
             return Err(self.error(t, SECONDS.message));
         }
@@ -259,7 +273,7 @@ impl<'a> Parser<'a> {
             Some(t) => {
                 let n = self.number_in(t, &props::BEATS_PER_BAR)?;
                 if n != (n as u32) as f32 {
-                    return Err(self.error(t, props::BEATS_PER_BAR.message));
+                    return Err(self.error(t, "expected a whole number of beats per bar, 1 to 64"));
                 }
                 n
             }
@@ -461,7 +475,7 @@ impl<'a> Parser<'a> {
         if prop.arity == 1 {
             value = [value[0]; 3];
         }
-        if prop.range.direction && Vec3::from(value).length() < MIN_DIRECTION {
+        if cfg!(feature = "checks") && prop.range.direction && Vec3::from(value).length() < MIN_DIRECTION {
             return Err(self.error(&tokens[i], "a direction must be at least 0.01 long"));
         }
         Ok(value)
@@ -552,8 +566,14 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
+    #[cfg(not(feature = "checks"))]
+    fn check_path(&self, _: &[(u16, u16)], _: &Info) -> Result<(), Error> {
+        Ok(())
+    }
+
     /// Checks the path of one track, whose keys are the latest `order.len()`
     /// of the timeline (`order` holds their indices among the raw keys).
+    #[cfg(feature = "checks")]
     fn check_path(&self, order: &[(u16, u16)], prop: &Info) -> Result<(), Error> {
         let keys = &self.tl.keys[self.tl.keys.len() - order.len()..];
         for n in 1..keys.len() {

@@ -18,6 +18,7 @@ pub struct Range {
     /// A direction (sky, plane normal): it stays at least [`MIN_DIRECTION`] long.
     pub direction: bool,
     /// The error for a value outside.
+    #[cfg(feature = "checks")]
     pub message: &'static str,
 }
 
@@ -30,7 +31,14 @@ pub const MAX_TIME: f32 = 1e6;
 
 impl Range {
     const fn new(lo: f32, hi: f32, message: &'static str) -> Range {
-        Range { lo, hi, direction: false, message }
+        let _ = message;
+        Range {
+            lo,
+            hi,
+            direction: false,
+            #[cfg(feature = "checks")]
+            message,
+        }
     }
 
     pub fn contains(&self, x: f32) -> bool {
@@ -46,7 +54,7 @@ impl Range {
 }
 
 pub const COORDINATE: Range = Range::new(-1e7, 1e7, "out of range: coordinates are -1e7 to 1e7");
-pub const DIRECTION: Range = Range { lo: -1e3, hi: 1e3, direction: true, message: "out of range: direction components are -1000 to 1000" };
+pub const DIRECTION: Range = Range { direction: true, ..Range::new(-1e3, 1e3, "out of range: direction components are -1000 to 1000") };
 pub const LENGTH: Range = Range::new(1e-3, 1e7, "out of range: lengths are 0.001 to 1e7");
 pub const COLOR: Range = Range::new(0.0, 1e3, "out of range: colours are 0 to 1000");
 pub const FOV: Range = Range::new(1.0, 179.0, "out of range: the field of view is 1 to 179 degrees");
