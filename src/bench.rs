@@ -5,11 +5,11 @@
 //! `docs/bench/`: a Markdown table, a CSV and an SVG chart of time against
 //! error.
 
-use crate::engine::frame::Frame;
 use crate::engine::fixed::List;
+use crate::engine::frame::Frame;
 use crate::engine::scene::Scene;
 use crate::engine::subdivision::{Rule, Settings};
-use crate::engine::timeline::{Moment, Timeline};
+use crate::engine::timeline::{Text, Timeline, MAX_TEXTS};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
 use crate::{image, intro, render};
@@ -59,11 +59,15 @@ const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 
-fn moment<'a>(timeline: &'a Timeline, config: &Config, t: f32) -> Moment<'a> {
+/// The scene and texts of `config` at `t`.
+type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
+
+fn shown_at<'a>(timeline: &'a Timeline, config: &Config, t: f32) -> Shown<'a> {
     if config.thesis {
-        Moment { t: 0.0, shot: None, shot_time: 0.0, scene: Scene::thesis(), texts: List::new() }
+        (Scene::thesis(), List::new())
     } else {
-        timeline.eval(t)
+        let m = timeline.eval(t);
+        (m.scene, m.texts)
     }
 }
 
@@ -76,6 +80,7 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 }
 
 /// ꟻLIP mean error of `image` against `reference` (NVIDIA's perceptual metric).
+#[cfg(feature = "flip")]
 pub fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
     let a = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(reference));
     let b = nv_flip::FlipImageRgb8::with_data(w, h, &image::to_rgb(image));
@@ -83,9 +88,15 @@ pub fn flip(image: &[u32], reference: &[u32], w: u32, h: u32) -> f64 {
     nv_flip::FlipPool::from_image(&error).mean() as f64
 }
 
+/// Without the `flip` feature there is no ꟻLIP: 0, shown as `–`.
+#[cfg(not(feature = "flip"))]
+pub fn flip(_: &[u32], _: &[u32], _: u32, _: u32) -> f64 {
+    0.0
+}
+
 /// The figures of one configuration (`settings`, or the per-pixel reference
 /// when None) as its moments are rendered.
-struct Meter {
+struct Tally {
     settings: Option<Settings>,
     times: Vec<f64>,
     stats: Stats,
@@ -97,17 +108,17 @@ struct Meter {
     flip_sum: f64,
 }
 
-impl Meter {
-    fn new(settings: Option<Settings>) -> Meter {
-        Meter { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
+impl Tally {
+    fn new(settings: Option<Settings>) -> Tally {
+        Tally { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
     }
 
-    /// Times one render of moment `m` (from `Frame::new` on) into `buffer`;
-    /// with `measure`, also its error against `reference`.
-    fn render(&mut self, m: &Moment, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
+    /// Times one render of `(scene, texts)` (from `Frame::new` on) into
+    /// `buffer`; with `measure`, also its error against `reference`.
+    fn render(&mut self, (scene, texts): &Shown, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
         let (w, h) = (config.width, config.height);
         let start = Instant::now();
-        let frame = Frame::new(m, w, h);
+        let frame = Frame::new(scene, texts, w, h);
         let s = match self.settings {
             Some(s) => render::render(&frame, &s, buffer),
             None => render::render_reference(&frame, &Settings::default(), buffer),
@@ -177,7 +188,10 @@ pub fn run(options: &Options) -> Result<(), String> {
     }
     configs.push(Config { name: "intro", width: 1920, height: 1080, times: seconds, thesis: false });
     let squares: &[u32] = if options.quick { &QUICK_SQUARES } else { &SQUARES };
-    let with_flip = !options.quick;
+    let with_flip = !options.quick && cfg!(feature = "flip");
+    if !options.quick && !with_flip {
+        println!("(no ꟻLIP column: build with `--features flip`, which needs a C++ compiler)");
+    }
     println!("raytro bench{}: {}", if options.quick { " --quick" } else { "" }, machine());
     println!("{}", header_line());
     let mut rows = Vec::new();
@@ -189,12 +203,12 @@ pub fn run(options: &Options) -> Result<(), String> {
             (false, true) => 1,
             (false, false) => 3,
         };
-        let mut meters: Vec<Meter> = Vec::new();
+        let mut tallies: Vec<Tally> = Vec::new();
         for &square in squares {
             if square == 1 {
-                meters.push(Meter::new(None));
+                tallies.push(Tally::new(None));
             } else {
-                meters.extend(RULES.iter().map(|&rule| Meter::new(Some(Settings { square, rule, ..Settings::default() }))));
+                tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
             }
         }
         // Render by render, every configuration in turn: the machine's speed
@@ -203,16 +217,16 @@ pub fn run(options: &Options) -> Result<(), String> {
         let mut reference = vec![0; (config.width * config.height) as usize];
         let mut buffer = reference.clone();
         for &t in &config.times {
-            let m = moment(&timeline, config, t);
-            render::render_reference(&Frame::new(&m, config.width, config.height), &Settings::default(), &mut reference);
+            let m = shown_at(&timeline, config, t);
+            render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
             for repeat in 0..repeats {
-                for meter in &mut meters {
-                    meter.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
+                for tally in &mut tallies {
+                    tally.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
                 }
             }
         }
-        for meter in meters {
-            let row = meter.row(config);
+        for tally in tallies {
+            let row = tally.row(config);
             println!("{}", row_line(&row));
             rows.push(row);
         }
@@ -226,7 +240,13 @@ pub fn run(options: &Options) -> Result<(), String> {
         let path = options.out.join(name);
         std::fs::write(&path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
     };
-    write("bench.md", markdown(&rows, options.quick))?;
+    let command = format!(
+        "cargo run --release{} -- bench{} --out {}",
+        if cfg!(feature = "flip") { " --features flip" } else { "" },
+        if options.quick { " --quick" } else { "" },
+        options.out.display()
+    );
+    write("bench.md", markdown(&rows, options.quick, &command))?;
     write("bench.csv", csv(&rows))?;
     write("speed-error.svg", svg(&rows))?;
     println!("wrote {}", ["bench.md", "bench.csv", "speed-error.svg"].map(|f| options.out.join(f).display().to_string()).join(", "));
@@ -295,11 +315,11 @@ pub fn verdicts(rows: &[Row]) -> Vec<String> {
     out
 }
 
-fn markdown(rows: &[Row], quick: bool) -> String {
+fn markdown(rows: &[Row], quick: bool, command: &str) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# raytro bench{}\n", if quick { " (quick)" } else { "" });
     let _ = writeln!(s, "Machine: {}.  ", machine());
-    let _ = writeln!(s, "Command: `cargo run --release -- bench{}`. Times are whole frames on all cores", if quick { " --quick" } else { "" });
+    let _ = writeln!(s, "Command: `{command}`. Times are whole frames on all cores");
     let _ = writeln!(s, "(timeline evaluation, tracing, filling, text), median and 95th percentile over");
     let _ = writeln!(s, "every moment and repeat; errors are against the per-pixel reference of the same");
     let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");

@@ -4,7 +4,7 @@
 
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
-use raytro::engine::subdivision::Settings;
+use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::{bench, image, intro, player, render, scene_json, shown};
 use std::path::Path;
@@ -86,7 +86,8 @@ fn run() -> Result<(), Failure> {
             shown::run(&shown::Options { quick: b.quick, sizes, rate: b.rate.unwrap_or(60.0), configs, out }).map_err(Failure::Runtime)
         }
         Command::Bench(b) => {
-            let default = if b.quick { "target/bench-quick" } else { "docs/bench" };
+            // The committed report in docs/bench changes only on an explicit `--out docs/bench`.
+            let default = if b.quick { "target/bench-quick" } else { "target/bench" };
             let out = b.out.unwrap_or_else(|| default.into());
             bench::run(&bench::Options { quick: b.quick, out }).map_err(Failure::Runtime)
         }
@@ -105,6 +106,8 @@ fn print_out(text: &str) -> Result<(), Failure> {
 fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
     let end = timeline.duration();
     if t > end {
+        // Shortest form: `1e30`, not thirty-one digits.
+        let t = if t < 1e6 { t.to_string() } else { format!("{t:e}") };
         return Err(Failure::Input(format!("{flag} {t}: past the end of the intro ({end} s)")));
     }
     Ok(())
@@ -112,11 +115,14 @@ fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
 
 fn render_command(r: &cli::Render) -> Result<(), Failure> {
     let timeline = intro::Source::new(r.timeline.clone()).load().map_err(Failure::Input)?;
-    let settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    let mut settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    if let Some(q) = r.quality {
+        settings = LADDER[q as usize].apply(&settings);
+    }
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
         let moment = timeline.eval(t);
-        let frame = Frame::new(&moment, w, h);
+        let frame = Frame::new(&moment.scene, &moment.texts, w, h);
         let mut pixels = vec![0; (w * h) as usize];
         if r.reference {
             render::render_reference(&frame, &settings, &mut pixels);

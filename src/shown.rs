@@ -136,7 +136,7 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
             let buffer = &mut inner[..(iw * ih) as usize];
             let began = Instant::now();
             let moment = timeline.eval(t);
-            render::render(&Frame::new(&moment, iw, ih), &settings, buffer);
+            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &settings, buffer);
             let rendered = Instant::now();
             governor.observe((rendered - began).as_secs_f32());
             render::upscale(buffer, iw, ih, &mut shown, w, h);
@@ -178,7 +178,7 @@ pub fn run(options: &Options) -> Result<(), String> {
     let duration = timeline.duration();
     let (spans, step): (Vec<(f32, f32)>, f32) =
         if options.quick { (QUICK_SPANS.to_vec(), QUICK_SAMPLE_STEP) } else { (vec![(0.0, duration)], SAMPLE_STEP) };
-    let with_flip = !options.quick;
+    let with_flip = !options.quick && cfg!(feature = "flip");
     println!("raytro bench --shown{}: {}", if options.quick { " --quick" } else { "" }, bench::machine());
     let mut replays = Vec::new();
     for &size in &options.sizes {
@@ -187,7 +187,7 @@ pub fn run(options: &Options) -> Result<(), String> {
             let mut reference = vec![0; (size.0 * size.1) as usize];
             for s in &mut r.samples {
                 let moment = timeline.eval(s.t);
-                render::render_reference(&Frame::new(&moment, size.0, size.1), &Settings::default(), &mut reference);
+                render::render_reference(&Frame::new(&moment.scene, &moment.texts, size.0, size.1), &Settings::default(), &mut reference);
                 measure(&timeline, size, s, &reference, with_flip);
             }
             let (mean, worst, p5) = r.psnr();

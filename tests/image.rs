@@ -3,7 +3,7 @@
 //! thread count, instruction set), PSNR floors where it is not.
 
 use raytro::engine::frame::Frame;
-use raytro::engine::subdivision::{Rule, Settings};
+use raytro::engine::subdivision::{Rule, Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
 use raytro::engine::Isa;
@@ -29,7 +29,7 @@ fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {
 
 fn reference(t: &Timeline, time: f32) -> Vec<u32> {
     let moment = t.eval(time);
-    let frame = Frame::new(&moment, W, H);
+    let frame = Frame::new(&moment.scene, &moment.texts, W, H);
     let mut out = vec![0; (W * H) as usize];
     render::render_reference(&frame, &Settings::default(), &mut out);
     out
@@ -64,7 +64,10 @@ fn every_instruction_set_gives_identical_frames() {
     let all = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
     let isas: Vec<Isa> = all.into_iter().filter(|isa| isa.supported()).collect();
     for isa in all.iter().filter(|isa| !isa.supported()) {
-        eprintln!("SKIPPED part: this CPU has no {}", isa.name());
+        // Straight to stderr, past the harness's capture (which hides
+        // `eprintln!` of a passing test): a skip must show in the summary.
+        use std::io::Write;
+        let _ = writeln!(std::io::stderr(), "SKIPPED part of every_instruction_set_gives_identical_frames: this CPU has no {}", isa.name());
     }
     for time in moments(&t).into_iter().step_by(2) {
         let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &settings(8, Rule::Improved, isa)).0).collect();
@@ -107,15 +110,41 @@ fn square_eight_is_close_to_the_reference_and_traces_far_fewer_points() {
 }
 
 #[test]
+fn every_rung_is_identical_on_every_instruction_set_and_thread_count() {
+    let t = intro::builtin();
+    let isas: Vec<Isa> = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512].into_iter().filter(|isa| isa.supported()).collect();
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let many = rayon::ThreadPoolBuilder::new().num_threads(7).build().unwrap();
+    // A glass shot and a shot of mirrors and text.
+    for time in [39.5, 12.5] {
+        for (rung, q) in LADDER.iter().enumerate().skip(1) {
+            let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &q.apply(&settings(8, Rule::Improved, isa))).0).collect();
+            for (isa, f) in isas.iter().zip(&frames) {
+                assert!(*f == frames[0], "t = {time}, rung {rung}: {} differs from {}", isa.name(), isas[0].name());
+            }
+            let s = q.apply(&Settings::default());
+            assert!(one.install(|| adaptive(&t, time, &s)).0 == many.install(|| adaptive(&t, time, &s)).0, "t = {time}, rung {rung}: 1 and 7 threads differ");
+        }
+    }
+}
+
+#[test]
 fn the_whole_intro_has_finite_colours_and_valid_pixels() {
     let t = intro::builtin();
     let (w, h) = (64, 36);
     let s = Settings::default();
+    // Every pixel starts as a sentinel no render writes: a pixel left
+    // unwritten, or written outside 0x00RRGGBB, has a non-zero top byte.
+    const SENTINEL: u32 = 0xdead_beef;
+    let mut img = vec![SENTINEL; (w * h) as usize];
     let mut time = 0.0;
     while time <= t.duration() {
-        let (img, stats) = render::render_at(&t, time, w, h, &s);
+        let moment = t.eval(time);
+        img.fill(SENTINEL);
+        let stats = render::render(&Frame::new(&moment.scene, &moment.texts, w, h), &s, &mut img);
         assert_eq!(stats.non_finite, 0, "t = {time}: {} points had NaN or infinite colour", stats.non_finite);
-        assert!(img.iter().all(|&p| p >> 24 == 0), "t = {time}: a pixel outside 0x00RRGGBB");
+        let bad = img.iter().filter(|&&p| p >> 24 != 0).count();
+        assert_eq!(bad, 0, "t = {time}: {bad} pixels unwritten or outside 0x00RRGGBB");
         time += 0.25;
     }
 }

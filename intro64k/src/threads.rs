@@ -8,7 +8,7 @@
 use crate::sys::{self, futex_wait, futex_wake, Mem};
 use core::ffi::c_void;
 use core::sync::atomic::{AtomicPtr, AtomicU32, Ordering::*};
-use raytro_engine::frame::{Frame, MAX_SIDE};
+use raytro_engine::frame::{Bands, Frame, MAX_SIDE};
 use raytro_engine::subdivision::{Scratch, Settings};
 use raytro_engine::upscale::Upscale;
 
@@ -16,14 +16,13 @@ use raytro_engine::upscale::Upscale;
 struct Job {
     work: Work,
     out: *mut u32,
-    width: usize,
-    height: u32,
 }
 
 enum Work {
-    Render(*const Frame<'static>, Settings),
-    /// Up-scales the source image (its pixels and length) into `out`.
-    Upscale(Upscale, *const u32, usize),
+    Render(*const Frame<'static>, Settings, Bands),
+    /// Up-scales the source image (its pixels and length) into `out`, whose
+    /// rows are `width` pixels, `height` of them.
+    Upscale(Upscale, *const u32, usize, usize, u32),
 }
 
 /// Destination rows per band of an up-scaling round.
@@ -68,14 +67,14 @@ impl Pool {
     /// every thread of the pool; returns when every band is done.
     pub fn render(&mut self, frame: &Frame<'static>, settings: &Settings, out: &mut [u32]) {
         debug_assert_eq!(out.len(), (frame.width() * frame.height()) as usize);
-        self.run(Job { work: Work::Render(frame, *settings), out: out.as_mut_ptr(), width: frame.width() as usize, height: frame.height() });
+        self.run(Job { work: Work::Render(frame, *settings, frame.bands(settings)), out: out.as_mut_ptr() });
     }
 
     /// Up-scales `src` (`sw × sh`) to fill `out` (`dw × dh`) on every thread.
     pub fn upscale(&mut self, src: &[u32], sw: u32, sh: u32, out: &mut [u32], dw: u32, dh: u32) {
         debug_assert!(src.len() == (sw * sh) as usize && out.len() == (dw * dh) as usize);
-        let work = Work::Upscale(Upscale::new(sw, sh, dw, dh), src.as_ptr(), src.len());
-        self.run(Job { work, out: out.as_mut_ptr(), width: dw as usize, height: dh });
+        let work = Work::Upscale(Upscale::new(sw, sh, dw, dh), src.as_ptr(), src.len(), dw as usize, dh);
+        self.run(Job { work, out: out.as_mut_ptr() });
     }
 
     fn run(&mut self, job: Job) {
@@ -123,27 +122,29 @@ extern "C" fn worker(scratch: *mut c_void) -> *mut c_void {
 /// Takes bands from the shared counter and renders (or up-scales) them
 /// until none is left.
 fn render_bands(job: &Job, scratch: &mut Scratch) {
-    let band_height = match &job.work {
-        Work::Render(_, settings) => settings.band_height(),
-        Work::Upscale(..) => UPSCALE_ROWS,
+    let bands = match &job.work {
+        Work::Render(_, _, bands) => bands.count(),
+        Work::Upscale(.., height) => height.div_ceil(UPSCALE_ROWS),
     };
-    let bands = job.height.div_ceil(band_height);
     loop {
         let band = NEXT_BAND.fetch_add(1, Relaxed);
         if band >= bands {
             return;
         }
-        let y = band * band_height;
-        let rows = band_height.min(job.height - y) as usize;
-        // SAFETY: bands are disjoint row ranges inside the caller's `out`,
-        // and each band index is handed out once per round.
-        let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(y as usize * job.width), rows * job.width) };
         match job.work {
-            // SAFETY: the frame outlives the round (see `Pool::render`).
-            Work::Render(frame, settings) => {
+            Work::Render(frame, settings, bands) => {
+                let pixels = bands.pixels(bands.get(band));
+                // SAFETY: bands are disjoint pixel ranges inside the caller's
+                // `out`, and each band index is handed out once per round.
+                let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(pixels.start), pixels.len()) };
+                // SAFETY: the frame outlives the round (see `Pool::render`).
                 unsafe { &*frame }.render_band(&settings, band, out, scratch);
             }
-            Work::Upscale(up, src, len) => {
+            Work::Upscale(up, src, len, width, height) => {
+                let y = band * UPSCALE_ROWS;
+                let rows = UPSCALE_ROWS.min(height - y) as usize;
+                // SAFETY: as for rendering: disjoint row ranges, once each.
+                let out = unsafe { core::slice::from_raw_parts_mut(job.out.add(y as usize * width), rows * width) };
                 let mut scratch = [0u32; Upscale::scratch(MAX_SIDE, MAX_SIDE)];
                 // SAFETY: the source outlives the round and nothing writes it.
                 up.rows(unsafe { core::slice::from_raw_parts(src, len) }, y, out, &mut scratch);
