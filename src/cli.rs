@@ -13,6 +13,7 @@ raytro: a 64k intro, ray traced on the CPU in real time
 USAGE:
     raytro [OPTIONS]                      play the intro in a window
     raytro render [OPTIONS] --out PATH    render frames to PNG files, headless
+    raytro render --audio FILE.wav        write the soundtrack as a WAV file
     raytro scene [--time T]               print the scene at T as JSON
     raytro bench [--quick] [--out DIR]    measure speed against error (docs/bench/)
 
@@ -26,6 +27,8 @@ PLAYER OPTIONS:
     --scale S           internal resolution: auto, or a fixed factor 0.1..1 [default: auto]
     --fps               show the frame rate in the title, print a summary on exit
     --timeline FILE     play FILE instead of the built-in timeline (reloaded on change)
+    --song FILE         play FILE instead of the built-in song (reloaded on change)
+    --mute              no sound
     --threads N         render threads [default: all cores]
     -h, --help          print this help
     -V, --version       print the version
@@ -43,7 +46,8 @@ RENDER OPTIONS:
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta
-    --timeline FILE, --threads N   as for the player
+    --audio FILE        also (or only) write the whole soundtrack, 16-bit stereo WAV
+    --timeline FILE, --song FILE, --threads N   as for the player
 
 SCENE OPTIONS:
     --time T [default: 0], --timeline FILE
@@ -79,6 +83,9 @@ pub struct Play {
     pub fps: bool,
     pub timeline: Option<PathBuf>,
     pub threads: Option<usize>,
+    /// No sound.
+    pub mute: bool,
+    pub song: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -92,7 +99,11 @@ pub enum Times {
 pub struct Render {
     pub times: Times,
     pub size: (u32, u32),
-    pub out: PathBuf,
+    /// Frames go here; None with `--audio` alone.
+    pub out: Option<PathBuf>,
+    /// The soundtrack's WAV file.
+    pub audio: Option<PathBuf>,
+    pub song: Option<PathBuf>,
     pub square: u32,
     pub rule: Rule,
     pub reference: bool,
@@ -174,6 +185,8 @@ fn parse_play(p: &mut Parser) -> Result<Command, String> {
         fps: false,
         timeline: None,
         threads: None,
+        mute: false,
+        song: None,
     };
     while let Some(arg) = next_option(p)? {
         if common(&arg, p, &mut play.timeline, &mut play.threads)? {
@@ -190,6 +203,8 @@ fn parse_play(p: &mut Parser) -> Result<Command, String> {
             "--square" => play.square = count(p, "--square", 1, MAX_SQUARE)?,
             "--scale" => play.scale = scale(p)?,
             "--fps" => play.fps = true,
+            "--mute" => play.mute = true,
+            "--song" => play.song = Some(song(p)?),
             other => return Err(unexpected(other)),
         }
     }
@@ -201,7 +216,9 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
     let mut r = Render {
         times: Times::One(0.0),
         size: DEFAULT_SIZE,
-        out: PathBuf::new(),
+        out: None,
+        audio: None,
+        song: None,
         square: DEFAULT_SQUARE,
         rule: Rule::Improved,
         reference: false,
@@ -226,10 +243,15 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--rule" => r.rule = rule(p)?,
             "--reference" => r.reference = true,
             "--points" => r.points = true,
+            "--audio" => r.audio = Some(PathBuf::from(p.value().map_err(|_| "--audio needs a WAV file")?)),
+            "--song" => r.song = Some(song(p)?),
             other => return Err(unexpected(other)),
         }
     }
-    r.out = out.ok_or("render needs --out PATH (a PNG file, or a directory with --from/--to)")?;
+    r.out = out;
+    if r.out.is_none() && (r.audio.is_none() || time_at.is_some() || from.is_some() || to.is_some()) {
+        return Err("render needs --out PATH (a PNG file, or a directory with --from/--to), or --audio FILE.wav".into());
+    }
     if r.points && r.reference {
         return Err("--points shows the subdivision's traced points; --reference traces every pixel".into());
     }
@@ -283,6 +305,10 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
         }
     }
     Ok(Command::Bench(b))
+}
+
+fn song(p: &mut Parser) -> Result<PathBuf, String> {
+    Ok(p.value().map_err(|_| "--song needs a file")?.into())
 }
 
 fn unexpected(option: &str) -> String {
@@ -376,7 +402,7 @@ mod tests {
         let Command::Play(p) = run(&["--fullscreen", "--size", "640x480", "--hold", "3.5", "--loop", "--fps", "--scale", "1"]).unwrap() else {
             panic!("not play")
         };
-        assert!(p.fullscreen && p.looped && p.fps);
+        assert!(p.fullscreen && p.looped && p.fps && !p.mute);
         assert_eq!((p.size, p.hold, p.scale), ((640, 480), Some(3.5), Scale::Fixed(1.0)));
     }
 
@@ -386,6 +412,19 @@ mod tests {
         assert_eq!(r.times, Times::Range(1.0, 2.0, 10.0));
         let Command::Render(r) = run(&["render", "--time", "4", "--out", "f.png", "--square", "1"]).unwrap() else { panic!() };
         assert_eq!((r.times, r.square), (Times::One(4.0), 1));
+    }
+
+    #[test]
+    fn sound_flags() {
+        let Command::Play(p) = run(&["--mute", "--song", "my.song"]).unwrap() else { panic!("not play") };
+        assert!(p.mute);
+        assert_eq!(p.song, Some("my.song".into()));
+        let Command::Render(r) = run(&["render", "--audio", "intro.wav"]).unwrap() else { panic!() };
+        assert_eq!((r.audio, r.out), (Some("intro.wav".into()), None));
+        let Command::Render(r) = run(&["render", "--from", "0", "--to", "1", "--out", "d", "--audio", "a.wav", "--song", "s.song"]).unwrap() else {
+            panic!()
+        };
+        assert_eq!((r.audio, r.out, r.song), (Some("a.wav".into()), Some("d".into()), Some("s.song".into())));
     }
 
     #[test]
@@ -400,6 +439,9 @@ mod tests {
             (&["--square", "0"], "from 1 to 64"),
             (&["--scale", "2"], "--scale"),
             (&["render"], "needs --out"),
+            (&["render", "--audio", "a.wav", "--time", "3"], "needs --out"),
+            (&["render", "--audio"], "--audio needs"),
+            (&["--song"], "--song needs a file"),
             (&["render", "--out", "x.png", "--time", "1", "--from", "0", "--to", "2"], "not both"),
             (&["render", "--out", "d", "--from", "3", "--to", "2"], "before"),
             (&["render", "--out", "x.png", "--points", "--reference"], "--reference traces every pixel"),

@@ -2,6 +2,7 @@
 //! scene dump and the bench. The engine (`engine/`) knows nothing of windows,
 //! files or threads; this crate supplies them.
 
+pub mod audio;
 pub mod bench;
 pub mod cli;
 pub mod image;

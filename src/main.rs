@@ -1,12 +1,12 @@
 //! `raytro`: plays the intro, or renders it headless. Exit status: 0 done,
-//! 2 bad input (flags, sizes, times, timeline file), 1 anything else that
+//! 2 bad input (flags, sizes, times, timeline or song file), 1 anything else that
 //! stopped it (no display, a file that cannot be written).
 
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
 use raytro::engine::subdivision::Settings;
 use raytro::engine::timeline::Timeline;
-use raytro::{bench, image, intro, player, render, scene_json};
+use raytro::{audio, bench, image, intro, player, render, scene_json};
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -64,7 +64,8 @@ fn run() -> Result<(), Failure> {
             for t in [Some(p.start), p.hold].into_iter().flatten() {
                 check_time(&timeline, t, if p.hold.is_some() { "--hold" } else { "--start" })?;
             }
-            player::run(&p, source, timeline).map_err(Failure::Runtime)
+            let song = audio::load_source(p.song.as_deref()).map_err(Failure::Input)?;
+            player::run(&p, source, timeline, song).map_err(Failure::Runtime)
         }
         Command::Render(r) => render_command(&r),
         Command::Scene(s) => {
@@ -100,6 +101,12 @@ fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
 
 fn render_command(r: &cli::Render) -> Result<(), Failure> {
     let timeline = intro::Source::new(r.timeline.clone()).load().map_err(Failure::Input)?;
+    let song = audio::load_source(r.song.as_deref()).map_err(Failure::Input)?;
+    if let Some(path) = &r.audio {
+        let pcm = audio::soundtrack(&song, audio::intro_frames(timeline.duration()));
+        std::fs::write(path, audio::wav(&pcm)).map_err(|e| Failure::Runtime(format!("{}: cannot write: {e}", path.display())))?;
+    }
+    let Some(out) = &r.out else { return Ok(()) };
     let settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
@@ -116,11 +123,11 @@ fn render_command(r: &cli::Render) -> Result<(), Failure> {
     match r.times {
         Times::One(t) => {
             check_time(&timeline, t, "--time")?;
-            frame_at(t, &r.out)
+            frame_at(t, out)
         }
         Times::Range(from, to, rate) => {
             check_time(&timeline, to, "--to")?;
-            std::fs::create_dir_all(&r.out).map_err(|e| Failure::Runtime(format!("{}: cannot create the directory: {e}", r.out.display())))?;
+            std::fs::create_dir_all(out).map_err(|e| Failure::Runtime(format!("{}: cannot create the directory: {e}", out.display())))?;
             let frames = ((to - from) * rate).floor() as u64 + 1;
             let bar = indicatif::ProgressBar::new(frames).with_style(
                 indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} elapsed, {eta} left")
@@ -128,7 +135,7 @@ fn render_command(r: &cli::Render) -> Result<(), Failure> {
             );
             for i in 0..frames {
                 let t = from + i as f32 / rate;
-                frame_at(t, &r.out.join(format!("frame_{i:05}.png")))?;
+                frame_at(t, &out.join(format!("frame_{i:05}.png")))?;
                 bar.inc(1);
             }
             bar.finish();

@@ -3,19 +3,23 @@
 //! The window code only sizes buffers, scales and presents; what a frame shows
 //! is a pure function of its time. Slow frames are dropped, never slowed: when
 //! the window is too large for the machine, frames render at a lower internal
-//! resolution and are scaled up.
+//! resolution and are scaled up. While sound plays, the picture's clock is
+//! the sound's (`audio`).
 
+use crate::audio::{self, Sound};
 use crate::cli::{Play, Scale};
 use crate::intro::{Source, Watched};
 use crate::render;
 use raytro_engine::frame::Frame;
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
+use raytro_synth::Song;
 use softbuffer::{Context, Surface};
 use std::fmt::Display;
 use std::num::NonZeroU32;
 use std::path::PathBuf;
 use std::rc::Rc;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -32,15 +36,17 @@ const POLL: Duration = Duration::from_millis(250);
 /// How often a minimised window looks whether it is back.
 const IDLE: Duration = Duration::from_millis(100);
 
-/// Plays the intro in a window until it ends or the user quits.
-pub fn run(args: &Play, source: Source, timeline: Timeline) -> Result<(), String> {
+/// Plays the intro and its `song` in a window until it ends or the user quits.
+pub fn run(args: &Play, source: Source, timeline: Timeline, song: Arc<Song>) -> Result<(), String> {
+    // A held frame is a still: no sound.
+    let options = audio::Options { mute: args.mute || args.hold.is_some(), looped: args.looped, watch: args.song.as_deref(), duration: timeline.duration() };
     let timelines = match source {
         Source::Builtin => Timelines::Fixed(timeline),
         Source::File(path) => Timelines::Watched(Watched::new(path.clone())?, path),
     };
     let event_loop = open_event_loop()?;
     let context = Context::new(event_loop.owned_display_handle()).map_err(|e| headless(format!("cannot use the display: {e}")))?;
-    let mut player = Player::new(args, timelines, context);
+    let mut player = Player::new(args, timelines, context, Sound::start(song, &options));
     let ran = event_loop.run_app(&mut player);
     if let Some(failure) = player.failure.take() {
         return Err(failure);
@@ -104,7 +110,8 @@ impl Timelines {
     }
 }
 
-/// Intro time from the wall clock: `start` at `origin`, then real time.
+/// Intro time from the wall clock: `start` at `origin`, then real time (not
+/// wrapped by loops).
 #[derive(Clone, Copy)]
 struct Clock {
     origin: Instant,
@@ -112,8 +119,8 @@ struct Clock {
 }
 
 impl Clock {
-    fn at(&self, now: Instant) -> f32 {
-        self.start + now.saturating_duration_since(self.origin).as_secs_f32()
+    fn at(&self, now: Instant) -> f64 {
+        self.start as f64 + now.saturating_duration_since(self.origin).as_secs_f64()
     }
 }
 
@@ -143,6 +150,7 @@ struct Player<'a> {
     context: Context<OwnedDisplayHandle>,
     view: Option<View>,
     clock: Clock,
+    sound: Sound,
     governor: Governor,
     meter: Meter,
     /// The traced frame at internal resolution; sized for the whole window so
@@ -158,7 +166,7 @@ struct Player<'a> {
 }
 
 impl<'a> Player<'a> {
-    fn new(args: &'a Play, timelines: Timelines, context: Context<OwnedDisplayHandle>) -> Player<'a> {
+    fn new(args: &'a Play, timelines: Timelines, context: Context<OwnedDisplayHandle>, sound: Sound) -> Player<'a> {
         let now = Instant::now();
         // A held frame must equal `raytro render` of the same size: full resolution.
         let scale = if args.hold.is_some() { Scale::Fixed(1.0) } else { args.scale };
@@ -170,6 +178,7 @@ impl<'a> Player<'a> {
             context,
             view: None,
             clock: Clock { origin: now, start: args.start },
+            sound,
             governor: Governor::new(scale),
             meter: Meter::new(args.fps, now),
             image: Vec::new(),
@@ -192,12 +201,12 @@ impl<'a> Player<'a> {
         if let Some(t) = self.args.hold {
             return Some(t);
         }
-        let t = self.clock.at(now);
-        if t < self.timelines.current().duration() {
-            Some(t)
-        } else if self.args.looped {
-            self.clock = Clock { origin: now, start: 0.0 };
-            Some(0.0)
+        let t = self.sound.time(now, self.clock.at(now));
+        let end = self.timelines.current().duration() as f64;
+        if t < end {
+            Some(t as f32)
+        } else if self.args.looped && end > 0.0 {
+            Some((t % end) as f32)
         } else {
             event_loop.exit();
             None
@@ -211,6 +220,7 @@ impl<'a> Player<'a> {
             Some(Ok(())) => {
                 eprintln!("reloaded {}", path.display());
                 self.generation += 1;
+                self.sound.set_duration(watched.timeline.duration());
                 if let Some(view) = &self.view {
                     view.window.request_redraw();
                 }
