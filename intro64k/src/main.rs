@@ -1,7 +1,8 @@
 //! `raytro-64k`: the intro in one small executable. The engine renders
 //! exactly as in the player; the presenter around it is libc, Xlib opened at
 //! run time and a pthread pool, without std, formatting or unwinding, so the
-//! packed file fits 64 KiB (see docs/64k.md).
+//! packed file fits 64 KiB (see docs/64k.md). The soundtrack plays as in the
+//! player (`sound.rs`), and the picture follows it.
 //!
 //! Exit status: 0 at the end of the intro or when the user quits, 2 for bad
 //! arguments, 1 for anything else (no display, no libX11, no memory).
@@ -9,6 +10,7 @@
 #![no_main]
 
 mod args;
+mod sound;
 mod sys;
 mod threads;
 mod x11;
@@ -19,6 +21,7 @@ use core::mem::MaybeUninit;
 use raytro_engine::frame::{Frame, MAX_SIDE};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
+use raytro_pcm::clock::Follow;
 use sys::Mem;
 use threads::Pool;
 use x11::Event;
@@ -100,6 +103,11 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
     let mut window = x11::Window::open(WIDTH, HEIGHT).unwrap_or_else(|m| sys::fail(1, &m));
     let end = timeline.duration();
     let clock = sys::now();
+    // A held frame is a still: no sound.
+    if hold.is_none() {
+        sound::play(sound::Start { start, clock, end });
+    }
+    let mut follow = Follow::new(start as f64, clock);
     // Size of the frame on show, if any.
     let mut shown = None;
     loop {
@@ -118,8 +126,9 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         if hold.is_some() && shown == Some(window.size()) {
             continue;
         }
-        let t = hold.unwrap_or_else(|| start + (sys::now() - clock) as f32);
+        let t = hold.unwrap_or_else(|| follow.at(sys::now(), sound::heard()) as f32);
         if hold.is_none() && t >= end {
+            sound::finish();
             sys::exit(0);
         }
         let (width, height) = window.size();

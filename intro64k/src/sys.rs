@@ -33,6 +33,7 @@ unsafe extern "C" {
     pub fn getenv(name: *const c_char) -> *const c_char;
     fn sysconf(name: c_int) -> c_long;
     fn clock_gettime(clock: c_int, ts: *mut Timespec) -> c_int;
+    fn nanosleep(duration: *const Timespec, left: *mut Timespec) -> c_int;
     fn syscall(n: c_long, ...) -> c_long;
     pub fn pthread_create(
         thread: *mut c_ulong,
@@ -111,6 +112,14 @@ pub fn now() -> f64 {
     // SAFETY: `ts` is a valid timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { clock_gettime(CLOCK_MONOTONIC, &mut ts) };
     ts.sec as f64 + ts.nsec as f64 * 1e-9
+}
+
+/// Sleeps for about `seconds` (less if a signal comes).
+pub fn sleep(seconds: f64) {
+    let sec = seconds as i64;
+    let ts = Timespec { sec, nsec: ((seconds - sec as f64) * 1e9) as i64 };
+    // SAFETY: a valid timespec; the time left is not wanted.
+    unsafe { nanosleep(&ts, null_mut()) };
 }
 
 /// Number of online CPUs, at least 1.

@@ -2,8 +2,9 @@
 //!
 //! The unpacked ELF is split by symbol: an unstripped build of the same
 //! presenter is read with `nm --print-size --demangle` and each symbol is
-//! charged to a part by its crate path; the timeline text is found in the
-//! file by its contents; section bytes that no symbol covers go to rows by
+//! charged to a part by its crate path (the presenter's sound module with
+//! the synthesiser and the sound output: what is inlined there is theirs);
+//! the timeline and song texts are found in the file by their contents; section bytes that no symbol covers go to rows by
 //! section (unnamed constants, unwind and dynamic-linking tables), and bytes
 //! in no section (headers, padding) to the last. Packed sizes of the
 //! parts are estimates: each part's unpacked bytes times the payload's
@@ -20,6 +21,9 @@ pub enum Part {
     Engine,
     Font,
     TimelineData,
+    /// The synthesiser, the sound output and the presenter's sound module.
+    Sound,
+    SongData,
     Presenter,
     Runtime,
     /// Section bytes no symbol covers: string literals, tables, constants.
@@ -36,6 +40,8 @@ impl Part {
             Part::Engine => "engine (raytro_engine)",
             Part::Font => "font (raytro_engine::font)",
             Part::TimelineData => "timeline data (text)",
+            Part::Sound => "sound (synth, pcm, 64k::sound)",
+            Part::SongData => "song data (text)",
             Part::Presenter => "presenter (raytro_64k)",
             Part::Runtime => "core, libm, glam, C start-up",
             Part::UnnamedData => "unnamed constants",
@@ -67,6 +73,8 @@ pub fn part_of(symbol: &str) -> Part {
     match crate_of(symbol) {
         "raytro_engine" if symbol.trim_start_matches('<').starts_with("raytro_engine::font::") => Part::Font,
         "raytro_engine" => Part::Engine,
+        "raytro_synth" | "raytro_pcm" => Part::Sound,
+        "raytro_64k" if symbol.trim_start_matches('<').starts_with("raytro_64k::sound::") => Part::Sound,
         // With LTO the presenter's `main` holds its inlined start-up code.
         "raytro_64k" => Part::Presenter,
         "" if symbol == "main" => Part::Presenter,
@@ -92,9 +100,9 @@ fn unnamed_part(section: &str) -> Part {
 }
 
 /// Bytes per part of the stripped `payload`, measured on its unstripped
-/// twin `symbols` (same layout); `timelines` are the texts it may embed.
-/// The parts add up to the payload's size.
-pub fn measure(payload: &[u8], symbols: &Path, timelines: &[Vec<u8>]) -> Result<BTreeMap<Part, usize>, String> {
+/// twin `symbols` (same layout); `timelines` and `songs` are the texts it
+/// may embed. The parts add up to the payload's size.
+pub fn measure(payload: &[u8], symbols: &Path, timelines: &[Vec<u8>], songs: &[Vec<u8>]) -> Result<BTreeMap<Part, usize>, String> {
     let out = Command::new("nm")
         .args(["--print-size", "--defined-only", "--demangle"])
         .arg(symbols)
@@ -137,17 +145,14 @@ pub fn measure(payload: &[u8], symbols: &Path, timelines: &[Vec<u8>]) -> Result<
         *parts.entry(unnamed_part(&section.name)).or_insert(0) += (len - covered) as usize;
         in_sections += len as usize;
     }
-    // The timeline text is an unnamed constant; count it on its own.
-    let timeline = timelines
-        .iter()
-        .filter(|t| !t.is_empty() && payload.windows(t.len()).any(|w| w == &t[..]))
-        .map(Vec::len)
-        .max()
-        .unwrap_or(0);
-    let unnamed = parts.entry(Part::UnnamedData).or_insert(0);
-    let timeline = timeline.min(*unnamed);
-    *unnamed -= timeline;
-    parts.insert(Part::TimelineData, timeline);
+    // The timeline and song texts are unnamed constants; count them on their own.
+    for (texts, part) in [(timelines, Part::TimelineData), (songs, Part::SongData)] {
+        let found = texts.iter().filter(|t| !t.is_empty() && payload.windows(t.len()).any(|w| w == &t[..])).map(Vec::len).max().unwrap_or(0);
+        let unnamed = parts.entry(Part::UnnamedData).or_insert(0);
+        let found = found.min(*unnamed);
+        *unnamed -= found;
+        parts.insert(part, found);
+    }
     *parts.entry(Part::Headers).or_insert(0) += payload.len().saturating_sub(in_sections);
     parts.retain(|_, n| *n > 0);
     Ok(parts)
@@ -199,6 +204,10 @@ mod tests {
         assert_eq!(part_of("raytro_engine::font::GLYPHS"), Part::Font);
         assert_eq!(part_of("<raytro_engine::timeline::Timeline as core::fmt::Debug>::fmt"), Part::Engine);
         assert_eq!(part_of("raytro_64k::present"), Part::Presenter);
+        assert_eq!(part_of("raytro_synth::Synth::render"), Part::Sound);
+        assert_eq!(part_of("raytro_pcm::Pcm::write"), Part::Sound);
+        assert_eq!(part_of("raytro_64k::sound::writer"), Part::Sound);
+        assert_eq!(part_of("<raytro_synth::dsp::Voice as core::clone::Clone>::clone"), Part::Sound);
         assert_eq!(part_of("<raytro_64k::x11::Window as core::ops::drop::Drop>::drop"), Part::Presenter);
         assert_eq!(part_of("main"), Part::Presenter);
         assert_eq!(part_of("core::fmt::write"), Part::Runtime);
@@ -223,9 +232,11 @@ mod tests {
         let exe = std::env::current_exe().unwrap();
         let bytes = std::fs::read(&exe).unwrap();
         let needle = b"parts_add_up_to_the_file".to_vec();
-        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()]).unwrap();
+        let song = b"symbols_go_to_their_crate".to_vec();
+        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()], &[song.clone()]).unwrap();
         assert_eq!(parts.values().sum::<usize>(), bytes.len());
         assert_eq!(parts[&Part::TimelineData], needle.len());
+        assert_eq!(parts[&Part::SongData], song.len());
         assert!(parts[&Part::Runtime] > 10_000, "{parts:?}");
         assert!(parts[&Part::DynamicLinking] > 100, "{parts:?}");
         assert!(parts[&Part::Unwind] > 1000, "{parts:?}");

@@ -121,8 +121,9 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
         if !similar_segments(&payload, &read(&symbols)?) {
             println!("note: the symbol build differs from the packed one by over 1% (sources changed?)");
         }
-        let timelines = timeline_texts(&root);
-        let mut parts = breakdown::measure(&payload, &symbols, &timelines)?;
+        let timelines = texts(&root, "timeline");
+        let songs = texts(&root, "song");
+        let mut parts = breakdown::measure(&payload, &symbols, &timelines, &songs)?;
         // The dropped section headers were counted with the ELF headers.
         let dropped = payload.len() - image.len();
         parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
@@ -174,9 +175,9 @@ fn similar_segments(a: &[u8], b: &[u8]) -> bool {
     matches!((loaded(a), loaded(b)), (Some(x), Some(y)) if x.abs_diff(y) * 100 <= x)
 }
 
-/// The timeline texts the presenter may embed: `*.timeline` in assets/ and
-/// intro64k/ (the breakdown finds which one is in the file).
-fn timeline_texts(root: &Path) -> Vec<Vec<u8>> {
+/// The texts of one kind the presenter may embed: `*.EXTENSION` in assets/
+/// and intro64k/ (the breakdown finds which one is in the file).
+fn texts(root: &Path, extension: &str) -> Vec<Vec<u8>> {
     let mut texts = Vec::new();
     let mut dirs = vec![root.join("assets"), root.join("intro64k")];
     while let Some(dir) = dirs.pop() {
@@ -184,7 +185,7 @@ fn timeline_texts(root: &Path) -> Vec<Vec<u8>> {
         for path in entries.flatten().map(|e| e.path()) {
             if path.is_dir() && !path.ends_with("target") {
                 dirs.push(path);
-            } else if path.extension().is_some_and(|e| e == "timeline") {
+            } else if path.extension().is_some_and(|e| e == extension) {
                 texts.extend(std::fs::read(&path));
             }
         }

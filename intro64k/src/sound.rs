@@ -1,0 +1,166 @@
+//! The soundtrack, as the player plays it: the same song and synthesiser,
+//! ALSA's default device opened at run time (`raytro-pcm`), and the picture
+//! clock following what the device has played. One pthread renders the song
+//! from frame 0, catches up with the picture (the synthesiser runs far faster
+//! than real time), then writes from where the picture is to the intro's end.
+//! Without a device or libasound it says so in one line and the picture
+//! keeps the wall clock.
+
+use crate::sys;
+use core::ffi::c_void;
+use core::mem::MaybeUninit;
+use core::sync::atomic::{AtomicU32, AtomicU64, Ordering::*};
+use raytro_pcm::Pcm;
+use raytro_synth::{to_i16, Song, Synth, RATE};
+
+/// The built-in song, validated when the player is built.
+const SONG: &str = include_str!("../../assets/intro.song");
+/// Frames rendered and written at a time.
+const CHUNK: usize = 1024;
+/// The device's buffer, as the player's.
+const LATENCY_US: u32 = 100_000;
+/// [`HEARD`] before the device has played anything.
+const NOTHING: u64 = u64::MAX;
+
+/// What the device has played: frames of the intro in the high half, the
+/// wall time of the measure in microseconds from [`Start::clock`] in the low.
+static HEARD: AtomicU64 = AtomicU64::new(NOTHING);
+/// 1 once the writer is done (played out, or no sound): the end waits for it.
+static DONE: AtomicU32 = AtomicU32::new(0);
+
+/// Where the picture starts: intro time `start` at wall time `clock`; the
+/// intro ends at `end` seconds.
+#[derive(Clone, Copy)]
+pub struct Start {
+    pub start: f32,
+    pub clock: f64,
+    pub end: f32,
+}
+
+static mut START: Start = Start { start: 0.0, clock: 0.0, end: 0.0 };
+
+/// The built-in song, parsed into a static on the first call (on the main
+/// thread, before the sound thread exists); None if it does not parse,
+/// which the player's build rules out.
+pub fn song() -> Option<&'static Song> {
+    static mut PARSED: bool = false;
+    // SAFETY: called first on the main thread alone; later calls only read.
+    unsafe {
+        if !PARSED {
+            (*&raw mut SONG_STATE).write(Song::parse(SONG).ok()?);
+            PARSED = true;
+        }
+        Some((*&raw const SONG_STATE).assume_init_ref())
+    }
+}
+
+/// Starts the sound thread for a picture that starts as `start` says.
+pub fn play(start: Start) {
+    if song().is_none() {
+        return done();
+    }
+    // SAFETY: written before the only thread that reads it exists.
+    unsafe { START = start };
+    let mut thread = 0;
+    // SAFETY: a plain start routine; nothing is passed.
+    if unsafe { sys::pthread_create(&mut thread, core::ptr::null(), writer, core::ptr::null_mut()) } != 0 {
+        DONE.store(1, Release);
+    }
+}
+
+/// The latest measure of the sound for the picture clock: intro seconds
+/// heard at a wall time (as `sys::now`), if the device has played.
+pub fn heard() -> Option<(f64, f64)> {
+    let h = HEARD.load(Acquire);
+    // SAFETY: START is written once, before the writer starts.
+    let clock = unsafe { START.clock };
+    (h != NOTHING).then(|| ((h >> 32) as f64 / RATE as f64, clock + (h as u32) as f64 * 1e-6))
+}
+
+/// Waits until the sound has played out (at the intro's end).
+pub fn finish() {
+    loop {
+        let done = DONE.load(Acquire);
+        if done != 0 {
+            return;
+        }
+        sys::futex_wait(&DONE, done);
+    }
+}
+
+fn done() {
+    DONE.store(1, Release);
+    sys::futex_wake(&DONE);
+}
+
+/// The song and its renderer live in statics: the renderer is ~340 KB.
+static mut SONG_STATE: MaybeUninit<Song> = MaybeUninit::uninit();
+static mut SYNTH: MaybeUninit<Synth<'static>> = MaybeUninit::uninit();
+
+extern "C" fn writer(_: *mut c_void) -> *mut c_void {
+    run();
+    done();
+    core::ptr::null_mut()
+}
+
+fn run() {
+    // SAFETY: START was written before this thread started.
+    let Start { start, clock, end } = unsafe { START };
+    let Some(song) = song() else { return };
+    // SAFETY: this thread alone touches the renderer, once.
+    let synth = unsafe { Synth::init(&mut *&raw mut SYNTH, song) };
+    let mut pcm = match Pcm::open(RATE, LATENCY_US) {
+        Ok(pcm) => pcm,
+        Err(e) => return silent(e),
+    };
+    let end = (end as f64 * RATE as f64) as u64;
+    let picture = || ((start as f64 + sys::now() - clock) * RATE as f64) as u64;
+    let mut block = [[0.0f32; 2]; CHUNK];
+    let mut pcm16 = [[0i16; 2]; CHUNK];
+    // Render up to where the picture is, then play from there.
+    let mut rendered = 0;
+    let mut skip;
+    loop {
+        synth.render(&mut block);
+        rendered += CHUNK as u64;
+        let at = picture();
+        if rendered > at {
+            skip = (at + CHUNK as u64 - rendered) as usize;
+            break;
+        }
+    }
+    let origin = rendered - (CHUNK - skip) as u64;
+    let began = sys::now();
+    let mut written = 0u64;
+    while origin + written < end {
+        let n = (CHUNK - skip).min((end - origin - written) as usize);
+        for (o, s) in pcm16.iter_mut().zip(&block[skip..skip + n]) {
+            *o = [to_i16(s[0]), to_i16(s[1])];
+        }
+        if let Err(e) = pcm.write(&pcm16[..n]) {
+            HEARD.store(NOTHING, Release);
+            return silent(e);
+        }
+        written += n as u64;
+        let delay = pcm.delay();
+        let played = origin + written.saturating_sub(delay);
+        let now = sys::now();
+        HEARD.store(played << 32 | ((now - clock) * 1e6) as u32 as u64, Release);
+        if delay == 0 {
+            // A device that keeps no queue (a file, a null sink): hold it to real time.
+            let ahead = (written - delay) as f64 / RATE as f64 - (now - began);
+            if ahead > 0.0 {
+                sys::sleep(ahead);
+            }
+        }
+        synth.render(&mut block);
+        skip = 0;
+    }
+    pcm.drain();
+}
+
+/// The one line said when there is no sound.
+fn silent(e: raytro_pcm::Error) {
+    let (what, reason) = e.parts();
+    sys::say(&[b"no sound: ", what.as_bytes(), b" (", reason, b"); playing silent"]);
+}
