@@ -3,7 +3,8 @@
 //! compared, frame by frame, with the per-pixel reference of the same moment,
 //! in the same run; the configurations take turns render by render. Writes
 //! `docs/bench/`: a Markdown table, a CSV and an SVG chart of time against
-//! error.
+//! error. First, the synthesiser's real-time factor: the whole built-in
+//! song rendered on one core.
 
 use crate::engine::frame::Frame;
 use crate::engine::fixed::List;
@@ -12,7 +13,7 @@ use crate::engine::subdivision::{Rule, Settings};
 use crate::engine::timeline::{Moment, Timeline};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
-use crate::{image, intro, render};
+use crate::{audio, image, intro, render};
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -164,6 +165,37 @@ pub fn machine() -> String {
     format!("{cpu}, {cores} cores ({} threads used), tracer ISA {}", rayon::current_num_threads(), Isa::detect().name())
 }
 
+/// The synthesiser on one core (the calling thread): seconds of sound in the
+/// whole built-in song and the best time of `repeats` renders of it.
+pub struct SynthSpeed {
+    pub seconds: f64,
+    pub best_s: f64,
+}
+
+impl SynthSpeed {
+    pub fn measure(repeats: usize) -> SynthSpeed {
+        let song = audio::builtin();
+        let frames = song.frames() as u64;
+        let mut best_s = f64::INFINITY;
+        for _ in 0..repeats {
+            let start = Instant::now();
+            let pcm = audio::soundtrack(&song, frames);
+            best_s = best_s.min(start.elapsed().as_secs_f64());
+            std::hint::black_box(pcm);
+        }
+        SynthSpeed { seconds: frames as f64 / raytro_synth::RATE as f64, best_s }
+    }
+
+    pub fn line(&self) -> String {
+        format!(
+            "synth: the whole song ({:.1} s of sound) in {:.3} s on one core, {:.0}x real time (best of 3)",
+            self.seconds,
+            self.best_s,
+            self.seconds / self.best_s
+        )
+    }
+}
+
 /// Runs the bench, prints the table and writes the files.
 pub fn run(options: &Options) -> Result<(), String> {
     let timeline = intro::builtin();
@@ -179,6 +211,8 @@ pub fn run(options: &Options) -> Result<(), String> {
     let squares: &[u32] = if options.quick { &QUICK_SQUARES } else { &SQUARES };
     let with_flip = !options.quick;
     println!("raytro bench{}: {}", if options.quick { " --quick" } else { "" }, machine());
+    let synth = SynthSpeed::measure(3);
+    println!("{}\n", synth.line());
     println!("{}", header_line());
     let mut rows = Vec::new();
     for config in &configs {
@@ -226,7 +260,7 @@ pub fn run(options: &Options) -> Result<(), String> {
         let path = options.out.join(name);
         std::fs::write(&path, text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
     };
-    write("bench.md", markdown(&rows, options.quick))?;
+    write("bench.md", markdown(&rows, &synth, options.quick))?;
     write("bench.csv", csv(&rows))?;
     write("speed-error.svg", svg(&rows))?;
     println!("wrote {}", ["bench.md", "bench.csv", "speed-error.svg"].map(|f| options.out.join(f).display().to_string()).join(", "));
@@ -295,7 +329,7 @@ pub fn verdicts(rows: &[Row]) -> Vec<String> {
     out
 }
 
-fn markdown(rows: &[Row], quick: bool) -> String {
+fn markdown(rows: &[Row], synth: &SynthSpeed, quick: bool) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "# raytro bench{}\n", if quick { " (quick)" } else { "" });
     let _ = writeln!(s, "Machine: {}.  ", machine());
@@ -305,6 +339,7 @@ fn markdown(rows: &[Row], quick: bool) -> String {
     let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");
     let _ = writeln!(s, "turns render by render, so that the machine's drift over the run touches them");
     let _ = writeln!(s, "alike. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
+    let _ = writeln!(s, "The soundtrack: {}, its 16-bit PCM included.\n", synth.line().trim_start_matches("synth: "));
     let _ = writeln!(s, "| scene | size | square | rule | frames | median ms | p95 ms | points/pixel | primary Mrays/s | shadow Mrays/s | reflected Mrays/s | refracted Mrays/s | total Mrays/s | PSNR mean dB | PSNR worst dB | max abs err | pixels off > 2/255 | ꟻLIP mean |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
