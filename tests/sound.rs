@@ -18,7 +18,15 @@ use support::x11;
 
 const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
 /// Seconds of the intro the playing tests hear: the last ones.
-const TAIL: f32 = 3.0;
+const TAIL: f32 = 5.0;
+
+/// The tests that play take turns: each renders frames on every core, and
+/// the synthesiser catching up with `--start` needs a share of them.
+static TURN: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn turn() -> std::sync::MutexGuard<'static, ()> {
+    TURN.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 type Frame = [i16; 2];
 
@@ -80,14 +88,14 @@ fn offset(track: &[Frame], capture: &[Frame], from: usize) -> usize {
     })
 }
 
-/// Asserts that `capture` is `track` from about `start` seconds to its end:
-/// one span, in full.
-fn assert_plays_to_the_end(track: &[Frame], capture: &[Frame], start: f32, what: &str) {
+/// Asserts that `capture` is `track` from `start` seconds, or at most
+/// `late` seconds after, to its end: one span, in full.
+fn assert_plays_to_the_end(track: &[Frame], capture: &[Frame], start: f32, late: f32, what: &str) {
     assert!(!capture.is_empty(), "{what}: nothing was played");
     let at = offset(track, capture, (start * RATE as f32) as usize);
-    let late = (at as f32 / RATE as f32) - start;
-    eprintln!("{what}: sound from {:.3} s ({late:.3} s after --start), {} frames", at as f32 / RATE as f32, capture.len());
-    assert!(late < 2.0, "{what}: sound started {late:.2} s after the picture");
+    let after = (at as f32 / RATE as f32) - start;
+    eprintln!("{what}: sound from {:.3} s ({after:.3} s after --start), {} frames", at as f32 / RATE as f32, capture.len());
+    assert!(after < late, "{what}: sound started {after:.2} s after the picture");
     let span = &track[at..];
     let same = span.iter().zip(capture).take_while(|(a, b)| a == b).count();
     assert_eq!(same, span.len().min(capture.len()), "{what}: the capture leaves the soundtrack {:.3} s after it starts", same as f32 / RATE as f32);
@@ -116,6 +124,7 @@ fn the_song_and_the_timeline_end_together() {
 
 #[test]
 fn player_plays_the_soundtrack_unbroken_to_the_end() {
+    let _turn = turn();
     let dir = scratch("sound-player");
     let Some(display) = display(&dir) else { return };
     let track = soundtrack(&dir);
@@ -127,11 +136,13 @@ fn player_plays_the_soundtrack_unbroken_to_the_end() {
     let status = app.wait_exit(PATIENCE).expect("the intro did not end");
     assert!(status.success(), "{status}; stderr: {}", app.stderr());
     assert_eq!(app.stderr(), "", "a run with sound prints nothing");
-    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, "the player");
+    // The synthesiser renders the song up to --start far faster than real time.
+    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 2.0, "the player");
 }
 
 #[test]
 fn looped_player_goes_on_from_the_start_without_a_gap() {
+    let _turn = turn();
     let dir = scratch("sound-loop");
     let Some(display) = display(&dir) else { return };
     let track = soundtrack(&dir);
@@ -156,6 +167,7 @@ fn looped_player_goes_on_from_the_start_without_a_gap() {
 
 #[test]
 fn without_a_sound_device_the_player_plays_silent_in_one_line() {
+    let _turn = turn();
     let dir = scratch("sound-none");
     let Some(display) = display(&dir) else { return };
     let (home, _) = home(&dir, "home", Some("no_such_plugin"));
@@ -170,6 +182,7 @@ fn without_a_sound_device_the_player_plays_silent_in_one_line() {
 
 #[test]
 fn without_libasound_the_player_plays_silent_in_one_line() {
+    let _turn = turn();
     let dir = scratch("sound-nolib");
     let Some(display) = display(&dir) else { return };
     let Some(library) = libasound() else { return };
@@ -205,6 +218,7 @@ fn libasound() -> Option<PathBuf> {
 
 #[test]
 fn mute_and_hold_play_nothing() {
+    let _turn = turn();
     let dir = scratch("sound-mute");
     let Some(display) = display(&dir) else { return };
     let (home, capture) = home(&dir, "home", None);
@@ -219,4 +233,47 @@ fn mute_and_hold_play_nothing() {
     std::thread::sleep(std::time::Duration::from_millis(500));
     support::frames::assert_escape_quits(&display, window, &mut app);
     assert!(!capture.exists(), "--hold opened the sound device");
+}
+
+/// `target/dist/raytro-64k`, which `cargo xtask dist` (and `cargo xtask test`) makes.
+fn packed() -> PathBuf {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/dist/raytro-64k");
+    assert!(path.exists(), "{} is missing: build it with `cargo xtask dist` (the test command `cargo xtask test` does)", path.display());
+    let size = std::fs::metadata(&path).unwrap().len();
+    assert!(size <= 65_536, "{} is {size} bytes, over the 65,536-byte budget", path.display());
+    path
+}
+
+#[test]
+fn packed_intro_plays_the_soundtrack_unbroken_to_the_end() {
+    let _turn = turn();
+    let exe = packed();
+    let dir = scratch("sound-64k");
+    let Some(display) = display(&dir) else { return };
+    let track = soundtrack(&dir);
+    let (home, capture) = home(&dir, "home", None);
+    // Its synthesiser is built for size: catching up with a late start takes
+    // it a few seconds, during which the picture plays silent.
+    let start = duration() - 15.0;
+    let mut app = display.launch(&exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]).unwrap();
+    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
+    assert!(status.success(), "{status}; stderr: {}", app.stderr());
+    assert_eq!(app.stderr(), "", "a run with sound prints nothing");
+    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 12.0, "raytro-64k");
+}
+
+#[test]
+fn packed_intro_without_a_sound_device_plays_silent_in_one_line() {
+    let _turn = turn();
+    let exe = packed();
+    let dir = scratch("sound-64k-none");
+    let Some(display) = display(&dir) else { return };
+    let (home, _) = home(&dir, "home", Some("no_such_plugin"));
+    let start = (duration() - 1.5).to_string();
+    let mut app = display.launch(&exe, &["--start", &start], &[("HOME", home.to_str().unwrap())]).unwrap();
+    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
+    assert!(status.success(), "{status}; stderr: {}", app.stderr());
+    let stderr = app.stderr();
+    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.starts_with("raytro-64k: no sound: ") && stderr.contains("playing silent"), "{stderr}");
 }
