@@ -2,17 +2,20 @@
 //! (checked at build time) or a `--song` file, the whole soundtrack as PCM
 //! and WAV, and the player's sound. While the intro plays, one thread
 //! renders the song from frame 0 into memory, far ahead of playback; another
-//! writes it to ALSA's default device from where the picture is, and
+//! writes it to ALSA's default device from where the picture starts, and
 //! measures what the device has played, the clock the picture follows
-//! (`raytro_pcm::clock`). The intro's length is the timeline's: the song is
-//! cut there, or followed by silence if it is shorter.
+//! (`raytro_pcm::clock`). The picture waits at its first moment until the
+//! sound is there (at `--start 80` the synthesiser first renders 80 s of
+//! music: a second or two), so the two start together. The intro's length
+//! is the timeline's: the song is cut there, or followed by silence if it
+//! is shorter.
 
 use raytro_pcm::clock::Follow;
 use raytro_pcm::Pcm;
 use raytro_synth::{to_i16, Error, Song, Synth, RATE};
 use std::mem::MaybeUninit;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
@@ -140,11 +143,20 @@ struct Shared {
     /// The song being played, and a newer one rendering until it catches up.
     current: Mutex<Arc<Rendered>>,
     next: Mutex<Option<Arc<Rendered>>>,
-    /// The picture: its intro time (unwrapped by loops) at an instant.
-    picture: Mutex<Option<(f64, Instant)>>,
+    /// Where sound starts: the intro time the picture waits at.
+    start: Mutex<Option<f64>>,
+    /// [`WAITING`], [`PLAYING`] or [`SILENT`].
+    state: AtomicU8,
     /// The sound: intro time the device has played (unwrapped) at an instant.
     heard: Mutex<Option<(f64, Instant)>>,
 }
+
+/// The writer has not played yet: the picture waits.
+const WAITING: u8 = 0;
+/// The device plays: the picture follows it.
+const PLAYING: u8 = 1;
+/// No sound (no device, or it failed): the picture runs on its own.
+const SILENT: u8 = 2;
 
 fn get<T: Copy>(m: &Mutex<T>) -> T {
     *m.lock().unwrap_or_else(|e| e.into_inner())
@@ -159,8 +171,11 @@ fn set<T>(m: &Mutex<T>, value: T) {
 pub struct Sound {
     song: Arc<Mutex<Arc<Song>>>,
     shared: Option<Arc<Shared>>,
+    /// Whether sound was asked for (not muted).
+    plays: bool,
     threads: Vec<JoinHandle<()>>,
-    follow: Follow,
+    /// The picture's clock, from the first call of [`Sound::time`] on.
+    follow: Option<Follow>,
     epoch: Instant,
 }
 
@@ -181,7 +196,7 @@ impl Sound {
     pub fn start(song: Arc<Song>, options: &Options) -> Sound {
         let epoch = Instant::now();
         let mut sound =
-            Sound { song: Arc::new(Mutex::new(song.clone())), shared: None, threads: Vec::new(), follow: Follow::new(0.0, 0.0), epoch };
+            Sound { song: Arc::new(Mutex::new(song.clone())), shared: None, plays: !options.mute, threads: Vec::new(), follow: None, epoch };
         let watch = options.watch.map(Path::to_path_buf);
         let shared = Arc::new(Shared::new(&song, options));
         let (songs, s) = (sound.song.clone(), shared.clone());
@@ -206,20 +221,22 @@ impl Sound {
         sound
     }
 
-    /// The intro time to show at `now`: `wall` (the player's own clock) until
-    /// sound plays, then the sound's clock. Both are unwrapped by loops.
+    /// The intro time to show at `now`: without sound `wall` (the player's
+    /// own clock); with sound, the first moment until the sound starts there,
+    /// then the sound's clock. Times are unwrapped by loops.
     pub fn time(&mut self, now: Instant, wall: f64) -> f64 {
         let seconds = |i: Instant| i.saturating_duration_since(self.epoch).as_secs_f64();
-        let Some(shared) = &self.shared else { return wall };
-        let heard = get(&shared.heard).map(|(t, at)| (t, seconds(at)));
-        let t = match heard {
-            None => {
-                self.follow = Follow::new(wall, seconds(now));
-                wall
+        let Some(shared) = self.shared.as_ref().filter(|_| self.plays) else { return wall };
+        let follow = self.follow.get_or_insert_with(|| Follow::new(wall, seconds(now)));
+        let t = match shared.state.load(Relaxed) {
+            WAITING => {
+                let t = *shared.start.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(wall);
+                *follow = Follow::new(t, seconds(now));
+                t
             }
-            Some(h) => self.follow.at(seconds(now), Some(h)),
+            PLAYING => follow.at(seconds(now), get(&shared.heard).map(|(t, at)| (t, seconds(at)))),
+            _ => follow.at(seconds(now), None),
         };
-        set(&shared.picture, Some((t, now)));
         if !shared.looped && t * RATE as f64 >= shared.end.load(Relaxed) as f64 {
             shared.finish.store(true, Relaxed);
         }
@@ -263,7 +280,8 @@ impl Shared {
             end: AtomicU64::new(intro_frames(options.duration).max(1)),
             current: Mutex::new(Arc::new(Rendered::new(song))),
             next: Mutex::new(None),
-            picture: Mutex::new(None),
+            start: Mutex::new(None),
+            state: AtomicU8::new(WAITING),
             heard: Mutex::new(None),
         }
     }
@@ -326,26 +344,26 @@ fn watch_song(path: &Path, songs: &Mutex<Arc<Song>>, shared: &Shared, play: bool
     }
 }
 
-/// Writes the sound to the default device from where the picture is, until
-/// the end (or forever when looping) or until stopped. Without a device it
-/// says so in one line and returns: the picture keeps its own clock.
+/// Writes the sound to the default device from where the picture waits,
+/// until the end (or forever when looping) or until stopped. Without a
+/// device it says so in one line and returns: the picture goes on alone.
 fn play(shared: &Shared) {
     let mut pcm = match Pcm::open(RATE, LATENCY_US) {
         Ok(pcm) => pcm,
-        Err(e) => return silent(e),
+        Err(e) => return silent(shared, e),
     };
     let wrap = |frame: u64| {
         let end = shared.end.load(Relaxed);
         if shared.looped { frame % end } else { frame }
     };
     let mut block = [[0i16; 2]; CHUNK];
-    // Start where the picture is, once the music is rendered that far.
+    // Start where the picture waits, once the music is rendered that far.
     let origin = loop {
         if shared.stopped() {
             return;
         }
-        if let Some((t, at)) = get(&shared.picture) {
-            let frame = ((t + at.elapsed().as_secs_f64()) * RATE as f64).round() as u64;
+        if let Some(t) = get(&shared.start) {
+            let frame = (t * RATE as f64).round() as u64;
             if get_arc(&shared.current).fill(wrap(frame), &mut block) {
                 break frame;
             }
@@ -376,13 +394,13 @@ fn play(shared: &Shared) {
             continue;
         }
         if let Err(e) = pcm.write(chunk) {
-            set(&shared.heard, None);
-            return silent(e);
+            return silent(shared, e);
         }
         written += n as u64;
         let delay = pcm.delay();
         let played = written.saturating_sub(delay);
         set(&shared.heard, Some(((origin + played) as f64 / RATE as f64, Instant::now())));
+        shared.state.store(PLAYING, Relaxed);
         if delay == 0 {
             // A device that keeps no queue (a file, a null sink) takes sound
             // as fast as it comes: hold it to real time.
@@ -402,8 +420,9 @@ fn get_opt<T>(m: &Mutex<Option<Arc<T>>>) -> Option<Arc<T>> {
     m.lock().unwrap_or_else(|e| e.into_inner()).clone()
 }
 
-/// The one line said when there is no sound.
-fn silent(e: raytro_pcm::Error) {
+/// No sound: the picture goes on alone, and the user is told in one line.
+fn silent(shared: &Shared, e: raytro_pcm::Error) {
+    shared.state.store(SILENT, Relaxed);
     let (what, reason) = e.parts();
     let reason = String::from_utf8_lossy(reason);
     let reason = if reason.is_empty() { String::new() } else { format!(" ({reason})") };

@@ -2,7 +2,7 @@
 //! a private HOME's `.asoundrc`) captures what the player and the 64 KiB
 //! build play, under Xvfb with openbox while frames render on every core,
 //! and the capture must be one unbroken span of `raytro render --audio`:
-//! from about where the picture was when sound started to the intro's end
+//! from `--start` (where the picture waits for the sound) to the intro's end
 //! (or round a loop), no frame missing, repeated or changed. Without a sound
 //! device, or without libasound, a program plays silent, says so in one line
 //! and exits 0 at the end; `--mute` and `--hold` play nothing. Where Xvfb is
@@ -18,7 +18,7 @@ use support::x11;
 
 const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
 /// Seconds of the intro the playing tests hear: the last ones.
-const TAIL: f32 = 5.0;
+const TAIL: f32 = 3.0;
 
 /// The tests that play take turns: each renders frames on every core, and
 /// the synthesiser catching up with `--start` needs a share of them.
@@ -95,7 +95,7 @@ fn assert_plays_to_the_end(track: &[Frame], capture: &[Frame], start: f32, late:
     let at = offset(track, capture, (start * RATE as f32) as usize);
     let after = (at as f32 / RATE as f32) - start;
     eprintln!("{what}: sound from {:.3} s ({after:.3} s after --start), {} frames", at as f32 / RATE as f32, capture.len());
-    assert!(after < late, "{what}: sound started {after:.2} s after the picture");
+    assert!((0.0..late).contains(&after), "{what}: sound started {after:.3} s after --start");
     let span = &track[at..];
     let same = span.iter().zip(capture).take_while(|(a, b)| a == b).count();
     assert_eq!(same, span.len().min(capture.len()), "{what}: the capture leaves the soundtrack {:.3} s after it starts", same as f32 / RATE as f32);
@@ -136,8 +136,8 @@ fn player_plays_the_soundtrack_unbroken_to_the_end() {
     let status = app.wait_exit(PATIENCE).expect("the intro did not end");
     assert!(status.success(), "{status}; stderr: {}", app.stderr());
     assert_eq!(app.stderr(), "", "a run with sound prints nothing");
-    // The synthesiser renders the song up to --start far faster than real time.
-    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 2.0, "the player");
+    // The picture waits at its first moment, --start, until the sound is there.
+    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.1, "the player");
 }
 
 #[test]
@@ -252,14 +252,13 @@ fn packed_intro_plays_the_soundtrack_unbroken_to_the_end() {
     let Some(display) = display(&dir) else { return };
     let track = soundtrack(&dir);
     let (home, capture) = home(&dir, "home", None);
-    // Its synthesiser is built for size: catching up with a late start takes
-    // it a few seconds, during which the picture plays silent.
-    let start = duration() - 15.0;
+    // The picture waits at --start until the synthesiser has got there.
+    let start = duration() - TAIL;
     let mut app = display.launch(&exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]).unwrap();
     let status = app.wait_exit(PATIENCE).expect("the intro did not end");
     assert!(status.success(), "{status}; stderr: {}", app.stderr());
     assert_eq!(app.stderr(), "", "a run with sound prints nothing");
-    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 12.0, "raytro-64k");
+    assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.001, "raytro-64k");
 }
 
 #[test]

@@ -126,7 +126,16 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         if hold.is_some() && shown == Some(window.size()) {
             continue;
         }
-        let t = hold.unwrap_or_else(|| follow.at(sys::now(), sound::heard()) as f32);
+        let now = sys::now();
+        let t = hold.unwrap_or_else(|| match sound::state() {
+            // The sound starts at `start`: the picture waits there for it.
+            sound::WAITING => {
+                follow = Follow::new(start as f64, now);
+                start
+            }
+            sound::PLAYING => follow.at(now, sound::heard()) as f32,
+            _ => follow.at(now, None) as f32,
+        });
         if hold.is_none() && t >= end {
             sound::finish();
             sys::exit(0);

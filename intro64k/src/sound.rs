@@ -1,10 +1,9 @@
 //! The soundtrack, as the player plays it: the same song and synthesiser,
 //! ALSA's default device opened at run time (`raytro-pcm`), and the picture
 //! clock following what the device has played. One pthread renders the song
-//! from frame 0, catches up with the picture (the synthesiser runs far faster
-//! than real time), then writes from where the picture is to the intro's end.
-//! Without a device or libasound it says so in one line and the picture
-//! keeps the wall clock.
+//! from frame 0 up to where the picture starts (the picture waits there),
+//! then writes from there to the intro's end. Without a device or libasound
+//! it says so in one line and the picture runs on its own.
 
 use crate::sys;
 use core::ffi::c_void;
@@ -27,9 +26,22 @@ const NOTHING: u64 = u64::MAX;
 static HEARD: AtomicU64 = AtomicU64::new(NOTHING);
 /// 1 once the writer is done (played out, or no sound): the end waits for it.
 static DONE: AtomicU32 = AtomicU32::new(0);
+/// [`WAITING`], [`PLAYING`] or [`SILENT`].
+static STATE: AtomicU32 = AtomicU32::new(WAITING);
+/// The writer has not played yet: the picture waits at its start.
+pub const WAITING: u32 = 0;
+/// The device plays: the picture follows [`heard`].
+pub const PLAYING: u32 = 1;
+/// No sound: the picture runs on its own.
+pub const SILENT: u32 = 2;
 
-/// Where the picture starts: intro time `start` at wall time `clock`; the
-/// intro ends at `end` seconds.
+/// Where the sound is: [`WAITING`], [`PLAYING`] or [`SILENT`].
+pub fn state() -> u32 {
+    STATE.load(Acquire)
+}
+
+/// Where the picture starts: intro time `start`, measured from wall time
+/// `clock`; the intro ends at `end` seconds.
 #[derive(Clone, Copy)]
 pub struct Start {
     pub start: f32,
@@ -57,6 +69,7 @@ pub fn song() -> Option<&'static Song> {
 /// Starts the sound thread for a picture that starts as `start` says.
 pub fn play(start: Start) {
     if song().is_none() {
+        STATE.store(SILENT, Release);
         return done();
     }
     // SAFETY: written before the only thread that reads it exists.
@@ -64,7 +77,8 @@ pub fn play(start: Start) {
     let mut thread = 0;
     // SAFETY: a plain start routine; nothing is passed.
     if unsafe { sys::pthread_create(&mut thread, core::ptr::null(), writer, core::ptr::null_mut()) } != 0 {
-        DONE.store(1, Release);
+        STATE.store(SILENT, Release);
+        done();
     }
 }
 
@@ -113,23 +127,21 @@ fn run() {
         Ok(pcm) => pcm,
         Err(e) => return silent(e),
     };
-    let end = (end as f64 * RATE as f64) as u64;
-    let picture = || ((start as f64 + sys::now() - clock) * RATE as f64) as u64;
+    // Rounded to the nearest frame, as the player rounds (times are not negative).
+    let frame = |t: f32| (t as f64 * RATE as f64 + 0.5) as u64;
+    let (end, origin) = (frame(end), frame(start));
     let mut block = [[0.0f32; 2]; CHUNK];
     let mut pcm16 = [[0i16; 2]; CHUNK];
-    // Render up to where the picture is, then play from there.
+    // Render up to where the picture waits, then play from there.
     let mut rendered = 0;
-    let mut skip;
     loop {
         synth.render(&mut block);
         rendered += CHUNK as u64;
-        let at = picture();
-        if rendered > at {
-            skip = (at + CHUNK as u64 - rendered) as usize;
+        if rendered > origin {
             break;
         }
     }
-    let origin = rendered - (CHUNK - skip) as u64;
+    let mut skip = (origin + CHUNK as u64 - rendered) as usize;
     let began = sys::now();
     let mut written = 0u64;
     while origin + written < end {
@@ -138,7 +150,6 @@ fn run() {
             *o = [to_i16(s[0]), to_i16(s[1])];
         }
         if let Err(e) = pcm.write(&pcm16[..n]) {
-            HEARD.store(NOTHING, Release);
             return silent(e);
         }
         written += n as u64;
@@ -146,6 +157,7 @@ fn run() {
         let played = origin + written.saturating_sub(delay);
         let now = sys::now();
         HEARD.store(played << 32 | ((now - clock) * 1e6) as u32 as u64, Release);
+        STATE.store(PLAYING, Release);
         if delay == 0 {
             // A device that keeps no queue (a file, a null sink): hold it to real time.
             let ahead = (written - delay) as f64 / RATE as f64 - (now - began);
@@ -161,6 +173,7 @@ fn run() {
 
 /// The one line said when there is no sound.
 fn silent(e: raytro_pcm::Error) {
+    STATE.store(SILENT, Release);
     let (what, reason) = e.parts();
     sys::say(&[b"no sound: ", what.as_bytes(), b" (", reason, b"); playing silent"]);
 }
