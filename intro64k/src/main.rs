@@ -18,6 +18,7 @@ mod x11;
 use args::Mode;
 use core::ffi::{c_char, c_int, CStr};
 use core::mem::MaybeUninit;
+use raytro_engine::color::unpack;
 use raytro_engine::frame::{Frame, MAX_SIDE};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
@@ -39,11 +40,16 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
     unsafe { sys::abort() }
 }
 
+/// The C entry point.
+///
+/// # Safety
+/// `argv` holds `argc` pointers to NUL-terminated strings that live as long
+/// as the process, as the C runtime passes them.
 #[unsafe(no_mangle)]
-pub extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
+pub unsafe extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
     let timeline = timeline();
-    // SAFETY: the C runtime passes `argc` NUL-terminated strings that live
-    // as long as the process.
+    // SAFETY: the caller passes `argc` NUL-terminated strings that live as
+    // long as the process (see above).
     let args = (1..argc.max(1) as usize).map(|i| unsafe { CStr::from_ptr(*argv.add(i)) }.to_bytes());
     let mode = args::parse(args, timeline.duration()).unwrap_or_else(|m| sys::fail(2, &m));
     // The player's settings: the same pixels for the same moment and size.
@@ -60,8 +66,11 @@ pub extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
 fn timeline() -> &'static Timeline {
     static mut TIMELINE: MaybeUninit<Timeline> = MaybeUninit::uninit();
     match Timeline::parse(INTRO) {
-        // SAFETY: written once, before any other thread exists.
-        Ok(t) => unsafe { (*&raw mut TIMELINE).write(t) },
+        Ok(t) => {
+            let slot = &raw mut TIMELINE;
+            // SAFETY: written once, before any other thread exists.
+            unsafe { (*slot).write(t) }
+        }
         Err(e) => {
             let mut digits = [0; 10];
             let line = sys::decimal(e.line, &mut digits);
@@ -73,7 +82,7 @@ fn timeline() -> &'static Timeline {
 /// Renders the moment at `t` at `width × height` into `out` on every core.
 fn render(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, t: f32, width: u32, height: u32, out: &mut [u32]) {
     let moment = timeline.eval(t);
-    let frame = Frame::new(&moment, width, height);
+    let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     pool.render(&frame, settings, out);
 }
 
@@ -87,7 +96,7 @@ fn write_frame(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings
     let mut rgb = [0u8; 3 * MAX_SIDE as usize];
     for row in pixels.chunks(width as usize) {
         for (p, out) in row.iter().zip(rgb.chunks_mut(3)) {
-            out.copy_from_slice(&[(p >> 16) as u8, (p >> 8) as u8, *p as u8]);
+            out.copy_from_slice(&unpack(*p).map(|c| c as u8));
         }
         ok = ok && sys::write_all(1, &rgb[..row.len() * 3]);
     }
