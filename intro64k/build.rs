@@ -1,4 +1,8 @@
-//! Link arguments that shrink the executable; each is measured in docs/64k.md.
+//! Link arguments that shrink the executable, each measured in docs/64k.md,
+//! and the song parsed here into a Rust `static`, so that the executable
+//! carries no song parser and no song text.
+
+use std::fmt::Write as _;
 
 fn main() {
     let dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
@@ -9,4 +13,35 @@ fn main() {
     println!("cargo::rustc-link-arg-bins=-Wl,-T,{dir}/no-unwind.ld");
     println!("cargo::rerun-if-changed=build.rs");
     println!("cargo::rerun-if-changed=no-unwind.ld");
+    song(&dir);
+}
+
+/// Writes `$OUT_DIR/song.rs`: `assets/intro.song` as a `Song` expression.
+fn song(dir: &str) {
+    let path = format!("{dir}/../assets/intro.song");
+    println!("cargo::rerun-if-changed={path}");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let song = raytro_synth::Song::parse(&text).unwrap_or_else(|e| {
+        panic!("{path}:{}:{}: {} ({:?})", e.line, e.column, e.message, e.found(&text))
+    });
+    let debug = format!("{song:?}");
+    // `Debug` names the variants bare; the two enums share `Off`.
+    let mut rust = String::new();
+    let mut rest = debug.as_str();
+    while let Some(at) = rest.find(": ") {
+        let field = &rest[..at];
+        let field = &field[field.rfind(|c: char| !c.is_alphanumeric() && c != '_').map_or(0, |i| i + 1)..];
+        rust.push_str(&rest[..at + 2]);
+        match field {
+            "wave" | "wave2" => rust.push_str("Wave::"),
+            "filter" => rust.push_str("Filter::"),
+            _ => {}
+        }
+        rest = &rest[at + 2..];
+    }
+    rust.push_str(rest);
+    let mut out = String::new();
+    writeln!(out, "{{ use raytro_synth::{{Filter, Patch, Pattern, Placement, Song, Track, Wave}}; {rust} }}").unwrap();
+    let out_dir = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
+    std::fs::write(format!("{out_dir}/song.rs"), out).expect("OUT_DIR is writable");
 }

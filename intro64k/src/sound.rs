@@ -12,8 +12,9 @@ use core::sync::atomic::{AtomicU32, AtomicU64, Ordering::*};
 use raytro_pcm::Pcm;
 use raytro_synth::{to_i16, Song, Synth, RATE};
 
-/// The built-in song, validated when the player is built.
-const SONG: &str = include_str!("../../assets/intro.song");
+/// The built-in song, `assets/intro.song` parsed by `build.rs`: no parser
+/// and no text in the executable.
+static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
 /// Frames rendered and written at a time.
 const CHUNK: usize = 1024;
 /// The device's buffer, as the player's.
@@ -51,27 +52,8 @@ pub struct Start {
 
 static mut START: Start = Start { start: 0.0, clock: 0.0, end: 0.0 };
 
-/// The built-in song, parsed into a static on the first call (on the main
-/// thread, before the sound thread exists); None if it does not parse,
-/// which the player's build rules out.
-pub fn song() -> Option<&'static Song> {
-    static mut PARSED: bool = false;
-    // SAFETY: called first on the main thread alone; later calls only read.
-    unsafe {
-        if !PARSED {
-            (*&raw mut SONG_STATE).write(Song::parse(SONG).ok()?);
-            PARSED = true;
-        }
-        Some((*&raw const SONG_STATE).assume_init_ref())
-    }
-}
-
 /// Starts the sound thread for a picture that starts as `start` says.
 pub fn play(start: Start) {
-    if song().is_none() {
-        STATE.store(SILENT, Release);
-        return done();
-    }
     // SAFETY: written before the only thread that reads it exists.
     unsafe { START = start };
     let mut thread = 0;
@@ -107,8 +89,7 @@ fn done() {
     sys::futex_wake(&DONE);
 }
 
-/// The song and its renderer live in statics: the renderer is ~340 KB.
-static mut SONG_STATE: MaybeUninit<Song> = MaybeUninit::uninit();
+/// The renderer lives in a static: it is ~340 KB.
 static mut SYNTH: MaybeUninit<Synth<'static>> = MaybeUninit::uninit();
 
 extern "C" fn writer(_: *mut c_void) -> *mut c_void {
@@ -120,9 +101,8 @@ extern "C" fn writer(_: *mut c_void) -> *mut c_void {
 fn run() {
     // SAFETY: START was written before this thread started.
     let Start { start, clock, end } = unsafe { START };
-    let Some(song) = song() else { return };
     // SAFETY: this thread alone touches the renderer, once.
-    let synth = unsafe { Synth::init(&mut *&raw mut SYNTH, song) };
+    let synth = unsafe { Synth::init(&mut *&raw mut SYNTH, &SONG) };
     let mut pcm = match Pcm::open(RATE, LATENCY_US) {
         Ok(pcm) => pcm,
         Err(e) => return silent(e),

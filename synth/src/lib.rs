@@ -20,6 +20,10 @@ pub use song::{
     Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
     Patch, STEPS_PER_BAR, Song, Wave,
 };
+/// A song's tables, public so that a build script can write a parsed song as
+/// a Rust `static` (the 64k build carries no parser and no text).
+#[doc(hidden)]
+pub use song::{Pattern, Placement, Track};
 
 /// Frames per second. 48 kHz is the native rate of PipeWire and of most sound
 /// hardware (the device need not resample), and at 120 bpm a sixteenth note

@@ -135,7 +135,8 @@ pub(crate) const ACCENT: u8 = 3;
 pub(crate) const NOTE: u8 = 4;
 
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Pattern {
+#[doc(hidden)]
+pub struct Pattern {
     /// First step of lane 0 in `Song::steps`; lane `l` follows at `start + l * len`.
     pub start: u16,
     pub len: u16,
@@ -143,7 +144,8 @@ pub(crate) struct Pattern {
 }
 
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Track {
+#[doc(hidden)]
+pub struct Track {
     pub patch: u8,
     /// Its placements: `placements[first..first + count]`, in time order.
     pub first: u16,
@@ -151,38 +153,41 @@ pub(crate) struct Track {
 }
 
 #[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Placement {
+#[doc(hidden)]
+pub struct Placement {
     /// Absolute step where the pattern starts.
     pub step: u32,
     pub pattern: u8,
     pub transpose: i8,
 }
 
-/// A parsed song: fixed capacity, no allocation, no borrow of its text.
+/// A parsed song: fixed capacity, no allocation, no borrow of its text. Its
+/// fields are public, hidden from the docs, for a build script that writes a
+/// parsed song as a Rust `static` from its `Debug` form (`intro64k/build.rs`).
 #[derive(Clone, Debug)]
 pub struct Song {
-    pub(crate) bpm: f32,
-    pub(crate) master: f32,
-    pub(crate) tail: f32,
-    pub(crate) delay_steps: f32,
-    pub(crate) delay_feedback: f32,
-    pub(crate) delay_damp: f32,
-    pub(crate) reverb_size: f32,
-    pub(crate) reverb_damp: f32,
+    pub bpm: f32,
+    pub master: f32,
+    pub tail: f32,
+    pub delay_steps: f32,
+    pub delay_feedback: f32,
+    pub delay_damp: f32,
+    pub reverb_size: f32,
+    pub reverb_damp: f32,
     /// The track whose envelope `pulse` follows.
-    pub(crate) pulse_track: Option<u8>,
+    pub pulse_track: Option<u8>,
     /// First step after the last pattern of any track.
-    pub(crate) end_step: u32,
-    pub(crate) patches: [Patch; MAX_PATCHES],
-    pub(crate) patterns: [Pattern; MAX_PATTERNS],
-    pub(crate) steps: [u8; MAX_STEPS],
-    pub(crate) tracks: [Track; MAX_TRACKS],
-    pub(crate) placements: [Placement; MAX_PLACEMENTS],
-    pub(crate) n_patches: u8,
-    pub(crate) n_patterns: u8,
-    pub(crate) n_steps: u16,
-    pub(crate) n_tracks: u8,
-    pub(crate) n_placements: u16,
+    pub end_step: u32,
+    pub patches: [Patch; MAX_PATCHES],
+    pub patterns: [Pattern; MAX_PATTERNS],
+    pub steps: [u8; MAX_STEPS],
+    pub tracks: [Track; MAX_TRACKS],
+    pub placements: [Placement; MAX_PLACEMENTS],
+    pub n_patches: u8,
+    pub n_patterns: u8,
+    pub n_steps: u16,
+    pub n_tracks: u8,
+    pub n_placements: u16,
 }
 
 impl Song {
