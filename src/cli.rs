@@ -4,7 +4,7 @@
 
 use lexopt::{Arg, Parser};
 use raytro_engine::frame::MAX_SIDE;
-use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, MAX_SQUARE};
+use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
 use std::path::PathBuf;
 
 pub const USAGE: &str = "\
@@ -15,7 +15,7 @@ USAGE:
     raytro render [OPTIONS] --out PATH    render frames to PNG files, headless
     raytro render --audio FILE.wav        write the soundtrack as a WAV file
     raytro scene [--time T]               print the scene at T as JSON
-    raytro bench [--quick] [--out DIR]    measure speed against error (docs/bench/)
+    raytro bench [--quick] [--out DIR]    measure speed against error [target/bench/]
 
 PLAYER OPTIONS:
     --fullscreen        start in borderless fullscreen
@@ -43,6 +43,7 @@ RENDER OPTIONS:
     --size WxH          image size [default: 1280x720]
     --out PATH          PNG file, or a directory for --from/--to (frame_00000.png ...)
     --square N          adaptive square size [default: 8]
+    --quality N         quality rung, 0 (the default) to 9 (cheapest); sets the square
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta
@@ -105,6 +106,8 @@ pub struct Render {
     pub audio: Option<PathBuf>,
     pub song: Option<PathBuf>,
     pub square: u32,
+    /// A rung of the engine's quality ladder, which sets the square too.
+    pub quality: Option<u32>,
     pub rule: Rule,
     pub reference: bool,
     /// Paint the traced points instead of their colour.
@@ -122,7 +125,7 @@ pub struct Scene {
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bench {
     pub quick: bool,
-    /// Where the report goes; by default `docs/bench` (quick: `target/bench-quick`).
+    /// Where the report goes; by default `target/bench` (quick: `target/bench-quick`).
     pub out: Option<PathBuf>,
     pub threads: Option<usize>,
 }
@@ -220,6 +223,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
         audio: None,
         song: None,
         square: DEFAULT_SQUARE,
+        quality: None,
         rule: Rule::Improved,
         reference: false,
         points: false,
@@ -238,8 +242,9 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--to" => to = Some(time(p, "--to")?),
             "--rate" => rate = Some(positive(p, "--rate", 1000.0)?),
             "--size" => r.size = size(p)?,
-            "--out" => out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
+            "--out" => out = Some(path(p, "--out")?),
             "--square" => r.square = count(p, "--square", 1, MAX_SQUARE)?,
+            "--quality" => r.quality = Some(count(p, "--quality", 0, LADDER.len() as u32 - 1)?),
             "--rule" => r.rule = rule(p)?,
             "--reference" => r.reference = true,
             "--points" => r.points = true,
@@ -247,6 +252,9 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
             "--song" => r.song = Some(song(p)?),
             other => return Err(unexpected(other)),
         }
+    }
+    if r.quality.is_some() && r.square != DEFAULT_SQUARE {
+        return Err("--quality sets the square size; give it or --square, not both".into());
     }
     r.out = out;
     if r.out.is_none() && (r.audio.is_none() || time_at.is_some() || from.is_some() || to.is_some()) {
@@ -300,7 +308,7 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
         match arg.as_str() {
             "-h" | "--help" => return Ok(Command::Help),
             "--quick" => b.quick = true,
-            "--out" => b.out = Some(PathBuf::from(p.value().map_err(|_| "--out needs a path")?)),
+            "--out" => b.out = Some(path(p, "--out")?),
             other => return Err(unexpected(other)),
         }
     }
@@ -309,6 +317,15 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
 
 fn song(p: &mut Parser) -> Result<PathBuf, String> {
     Ok(p.value().map_err(|_| "--song needs a file")?.into())
+}
+
+/// A path that is not empty.
+fn path(p: &mut Parser, flag: &str) -> Result<PathBuf, String> {
+    let v = p.value().map_err(|_| format!("{flag} needs a path"))?;
+    if v.is_empty() {
+        return Err(format!("{flag} needs a path, got an empty one"));
+    }
+    Ok(v.into())
 }
 
 fn unexpected(option: &str) -> String {
@@ -369,7 +386,9 @@ fn rule(p: &mut Parser) -> Result<Rule, String> {
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let bad = || format!("--size: expected WIDTHxHEIGHT like 1280x720, got `{s}`");
     let (w, h) = s.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u64, u64) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
+    // Digits only: `str::parse` would also take a sign (`+5x5`).
+    let side = |d: &str| if !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()) { d.parse::<u64>().ok() } else { None };
+    let (w, h) = (side(w).ok_or_else(bad)?, side(h).ok_or_else(bad)?);
     if w == 0 || h == 0 {
         return Err(format!("--size {s}: width and height must be at least 1"));
     }
@@ -411,7 +430,9 @@ mod tests {
         let Command::Render(r) = run(&["render", "--from", "1", "--to", "2", "--rate", "10", "--out", "d/"]).unwrap() else { panic!() };
         assert_eq!(r.times, Times::Range(1.0, 2.0, 10.0));
         let Command::Render(r) = run(&["render", "--time", "4", "--out", "f.png", "--square", "1"]).unwrap() else { panic!() };
-        assert_eq!((r.times, r.square), (Times::One(4.0), 1));
+        assert_eq!((r.times, r.square, r.quality), (Times::One(4.0), 1, None));
+        let Command::Render(r) = run(&["render", "--out", "f.png", "--quality", "2"]).unwrap() else { panic!() };
+        assert_eq!(r.quality, Some(2));
     }
 
     #[test]
@@ -445,6 +466,8 @@ mod tests {
             (&["render", "--out", "x.png", "--time", "1", "--from", "0", "--to", "2"], "not both"),
             (&["render", "--out", "d", "--from", "3", "--to", "2"], "before"),
             (&["render", "--out", "x.png", "--points", "--reference"], "--reference traces every pixel"),
+            (&["render", "--out", "x.png", "--quality", "100"], "--quality: expected a whole number from 0"),
+            (&["render", "--out", "x.png", "--quality", "1", "--square", "4"], "not both"),
             (&["frobnicate"], "unknown command"),
             (&["--size"], "needs a value"),
         ] {

@@ -4,7 +4,7 @@
 
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
-use raytro::engine::subdivision::Settings;
+use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::{audio, bench, image, intro, player, render, scene_json};
 use std::path::Path;
@@ -75,7 +75,8 @@ fn run() -> Result<(), Failure> {
             print_out(&json)
         }
         Command::Bench(b) => {
-            let default = if b.quick { "target/bench-quick" } else { "docs/bench" };
+            // The committed report in docs/bench changes only on an explicit `--out docs/bench`.
+            let default = if b.quick { "target/bench-quick" } else { "target/bench" };
             let out = b.out.unwrap_or_else(|| default.into());
             bench::run(&bench::Options { quick: b.quick, out }).map_err(Failure::Runtime)
         }
@@ -94,6 +95,8 @@ fn print_out(text: &str) -> Result<(), Failure> {
 fn check_time(timeline: &Timeline, t: f32, flag: &str) -> Result<(), Failure> {
     let end = timeline.duration();
     if t > end {
+        // Shortest form: `1e30`, not thirty-one digits.
+        let t = if t < 1e6 { t.to_string() } else { format!("{t:e}") };
         return Err(Failure::Input(format!("{flag} {t}: past the end of the intro ({end} s)")));
     }
     Ok(())
@@ -107,7 +110,10 @@ fn render_command(r: &cli::Render) -> Result<(), Failure> {
         std::fs::write(path, audio::wav(&pcm)).map_err(|e| Failure::Runtime(format!("{}: cannot write: {e}", path.display())))?;
     }
     let Some(out) = &r.out else { return Ok(()) };
-    let settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    let mut settings = Settings { square: r.square, rule: r.rule, show_points: r.points, ..Settings::default() };
+    if let Some(q) = r.quality {
+        settings = LADDER[q as usize].apply(&settings);
+    }
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
         let moment = timeline.eval(t);
