@@ -528,40 +528,33 @@ impl<'a> Parser<'a> {
     }
 
     /// Groups tracks by entity and keys by track, in file order, and checks
-    /// the path between every two keys.
+    /// the path between every two keys. Gathered by scans rather than sorted:
+    /// a sort's code is several KB of the 64 KiB build, and the scans are at
+    /// most tracks x keys at parse time.
     fn finish(&mut self) -> Result<(), Error> {
-        // Tracks ordered by (entity, creation order).
-        let mut order: List<u16, MAX_TRACKS> = List::new();
-        for i in 0..self.tracks.len() {
-            let _ = order.push(i as u16);
-        }
-        let tracks = &self.tracks;
-        order.sort_unstable_by_key(|&i| (tracks[i as usize].entity, i));
-        let mut new_index = [0u16; MAX_TRACKS];
-        for (new, &old) in order.iter().enumerate() {
-            new_index[old as usize] = new as u16;
-        }
-        // Keys ordered by (new track, file order); file order is their index.
-        let mut keys: List<(u16, u16), MAX_KEYS> = List::new();
-        for (i, k) in self.keys.iter().enumerate() {
-            let _ = keys.push((new_index[k.track as usize], i as u16));
-        }
-        keys.sort_unstable();
-        let mut k = 0;
-        for (new, &old) in order.iter().enumerate() {
-            let first_key = k;
-            while k < keys.len() && keys[k].0 as usize == new {
-                let _ = self.tl.keys.push(self.keys[keys[k].1 as usize].key);
-                k += 1;
+        for entity in 0..self.tl.entities.len() {
+            for old in 0..self.tracks.len() {
+                let raw = self.tracks[old];
+                if raw.entity as usize != entity {
+                    continue;
+                }
+                // Its keys as (track, index among the raw keys), for the checks.
+                let mut keys: List<(u16, u16), MAX_KEYS> = List::new();
+                let first_key = self.tl.keys.len();
+                for (i, k) in self.keys.iter().enumerate().filter(|(_, k)| k.track as usize == old) {
+                    let _ = self.tl.keys.push(k.key);
+                    let _ = keys.push((old as u16, i as u16));
+                }
+                self.check_path(&keys, &raw.prop)?;
+                let new = self.tl.tracks.len();
+                let count = keys.len() as u16;
+                let _ = self.tl.tracks.push(Track { prop: raw.prop.index, first_key: first_key as u16, keys: count });
+                let entity = &mut self.tl.entities[entity];
+                if entity.tracks == 0 {
+                    entity.first_track = new as u16;
+                }
+                entity.tracks += 1;
             }
-            let raw = self.tracks[old as usize];
-            self.check_path(&keys[first_key..k], &raw.prop)?;
-            let _ = self.tl.tracks.push(Track { prop: raw.prop.index, first_key: first_key as u16, keys: (k - first_key) as u16 });
-            let entity = &mut self.tl.entities[raw.entity as usize];
-            if entity.tracks == 0 {
-                entity.first_track = new as u16;
-            }
-            entity.tracks += 1;
         }
         Ok(())
     }
