@@ -12,11 +12,19 @@ fn main() {
         eprintln!("usage: wav SONG OUT.wav");
         std::process::exit(2);
     };
-    let text = std::fs::read_to_string(song_path).unwrap_or_else(|e| fail(&format!("{song_path}: {e}")));
+    let text =
+        std::fs::read_to_string(song_path).unwrap_or_else(|e| fail(&format!("{song_path}: {e}")));
     let song = Song::parse(&text).unwrap_or_else(|e| {
         let found = e.found(&text);
-        let found = if found.is_empty() { String::new() } else { format!(" `{found}`") };
-        fail(&format!("{song_path}:{}:{}: {}{found}", e.line, e.column, e.message))
+        let found = if found.is_empty() {
+            String::new()
+        } else {
+            format!(" `{found}`")
+        };
+        fail(&format!(
+            "{song_path}:{}:{}: {}{found}",
+            e.line, e.column, e.message
+        ))
     });
     let frames = song.frames();
     let mut synth = Box::new(std::mem::MaybeUninit::uninit());
@@ -28,7 +36,10 @@ fn main() {
     }
     let seconds = start.elapsed().as_secs_f64();
     let audio = frames as f64 / RATE as f64;
-    eprintln!("{audio:.2} s of audio in {seconds:.3} s: {:.0}x real time", audio / seconds);
+    eprintln!(
+        "{audio:.2} s of audio in {seconds:.3} s: {:.0}x real time",
+        audio / seconds
+    );
 
     let mut data = Vec::with_capacity(frames * 4);
     for f in &samples {
@@ -50,7 +61,9 @@ fn main() {
     out.extend_from_slice(b"data");
     out.extend_from_slice(&(data.len() as u32).to_le_bytes());
     out.extend_from_slice(&data);
-    std::fs::File::create(wav_path).and_then(|mut f| f.write_all(&out)).unwrap_or_else(|e| fail(&format!("{wav_path}: {e}")));
+    std::fs::File::create(wav_path)
+        .and_then(|mut f| f.write_all(&out))
+        .unwrap_or_else(|e| fail(&format!("{wav_path}: {e}")));
 }
 
 fn fail(message: &str) -> ! {

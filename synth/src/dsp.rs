@@ -9,30 +9,68 @@ use crate::song::{Filter, Patch, Wave};
 
 const DT: f32 = 1.0 / RATE as f32;
 
-/// The envelope's level `t` seconds after the note started from level `from`,
-/// released at `released` seconds (if it was): linear attack, decay and
-/// release falling as the square of the time left, so each segment ends on
-/// its level at exactly its stated time.
-pub(crate) fn envelope(p: &Patch, from: f32, t: f32, released: Option<f32>) -> f32 {
-    match released {
-        Some(t_r) if t >= t_r => {
-            let at_release = envelope(p, from, t_r, None);
-            if !(p.release > 0.0) {
-                return 0.0;
-            }
-            let x = (t - t_r) / p.release;
-            if x >= 1.0 { 0.0 } else { at_release * (1.0 - x) * (1.0 - x) }
-        }
-        _ => {
-            if t < p.attack {
-                from + (1.0 - from) * (t / p.attack)
-            } else if t < p.attack + p.decay {
-                let x = 1.0 - (t - p.attack) / p.decay;
-                p.sustain + (1.0 - p.sustain) * x * x
+/// An ADSR envelope: linear attack, then decay and release falling as the
+/// square of the time left, so each segment ends on its level at exactly its
+/// stated time.
+#[derive(Clone, Copy, Default)]
+pub(crate) struct Envelope {
+    attack: f32,
+    inv_attack: f32,
+    decay_end: f32,
+    inv_decay: f32,
+    sustain: f32,
+    inv_release: f32,
+}
+
+impl Envelope {
+    pub fn new(p: &Patch) -> Envelope {
+        let inv = |t: f32| if t > 0.0 { 1.0 / t } else { 0.0 };
+        Envelope {
+            attack: p.attack,
+            inv_attack: inv(p.attack),
+            decay_end: p.attack + p.decay,
+            inv_decay: inv(p.decay),
+            sustain: p.sustain,
+            inv_release: if p.release > 0.0 {
+                1.0 / p.release
             } else {
-                p.sustain
-            }
+                f32::INFINITY
+            },
         }
+    }
+
+    /// The level `t` seconds after a note started from level `from`, while the gate is open.
+    #[inline]
+    pub fn gated(&self, from: f32, t: f32) -> f32 {
+        if t < self.attack {
+            from + (1.0 - from) * (t * self.inv_attack)
+        } else if t < self.decay_end {
+            let x = (self.decay_end - t) * self.inv_decay;
+            self.sustain + (1.0 - self.sustain) * x * x
+        } else {
+            self.sustain
+        }
+    }
+
+    /// The level `since` seconds after the gate closed at level `at_release`.
+    #[inline]
+    pub fn released(&self, at_release: f32, since: f32) -> f32 {
+        let x = since * self.inv_release;
+        if x >= 1.0 {
+            0.0
+        } else {
+            at_release * (1.0 - x) * (1.0 - x)
+        }
+    }
+}
+
+/// The envelope of patch `p` at `t` seconds after its note started from 0,
+/// the gate closing at `released` seconds if it did.
+pub(crate) fn envelope(p: &Patch, t: f32, released: Option<f32>) -> f32 {
+    let e = Envelope::new(p);
+    match released {
+        Some(t_r) if t >= t_r => e.released(e.gated(0.0, t_r), t - t_r),
+        _ => e.gated(0.0, t),
     }
 }
 
@@ -68,7 +106,13 @@ pub(crate) fn tan_pade(x: f32) -> f32 {
 /// The state-variable filter's coefficient for a cutoff in Hz, kept below 0.45 of the rate.
 #[inline]
 pub(crate) fn filter_g(cutoff: f32) -> f32 {
-    let c = if cutoff < 10.0 { 10.0 } else if cutoff > 0.45 * RATE as f32 { 0.45 * RATE as f32 } else { cutoff };
+    let c = if cutoff < 10.0 {
+        10.0
+    } else if cutoff > 0.45 * RATE as f32 {
+        0.45 * RATE as f32
+    } else {
+        cutoff
+    };
     tan_pade(core::f32::consts::PI * DT * c)
 }
 
@@ -98,6 +142,9 @@ fn oscillator(wave: Wave, phase: f32, dt: f32, width: f32, seed: &mut u32) -> f3
     }
 }
 
+/// Frames between updates of the pitch, the vibrato and the filter's coefficients.
+const CONTROL: u32 = 16;
+
 /// One voice: a lane of a track. All zeros is a valid idle voice.
 #[derive(Clone, Copy, Default)]
 pub(crate) struct Voice {
@@ -105,8 +152,9 @@ pub(crate) struct Voice {
     pub gate: bool,
     /// Frames since the note started.
     pub t: u32,
-    /// When the gate closed (frames since the note started).
+    /// When the gate closed (frames since the note started) and the level then.
     pub t_release: u32,
+    pub at_release: f32,
     /// Envelope level at the note's start (a retrigger starts where it was).
     pub from: f32,
     pub level: f32,
@@ -120,16 +168,22 @@ pub(crate) struct Voice {
     /// Octaves of pitch sweep and of filter envelope left.
     pub sweep: f32,
     pub fenv: f32,
+    /// Control-rate values: the pitch factor and the filter's coefficients.
+    pub bend: f32,
+    pub a1: f32,
+    pub a2: f32,
+    pub a3: f32,
     pub ic1: f32,
     pub ic2: f32,
     pub seed: u32,
 }
 
-/// Per-patch constants derived once per note.
+/// Per-patch constants. All zeros is valid (it is replaced before use).
+#[derive(Clone, Copy)]
 pub(crate) struct Derived {
+    env: Envelope,
     sweep_k: f32,
     fenv_k: f32,
-    g: f32,
     k: f32,
     left: f32,
     right: f32,
@@ -138,10 +192,11 @@ pub(crate) struct Derived {
 impl Derived {
     pub fn new(p: &Patch) -> Derived {
         let pan = 0.5 * (p.pan + 1.0);
+        let per_tick = CONTROL as f32 * DT;
         Derived {
-            sweep_k: libm::expf(-DT / p.sweep_time),
-            fenv_k: libm::expf(-DT / p.fenv_time),
-            g: filter_g(p.cutoff),
+            env: Envelope::new(p),
+            sweep_k: libm::expf(-per_tick / p.sweep_time),
+            fenv_k: libm::expf(-per_tick / p.fenv_time),
             k: 2.0 - 2.0 * p.resonance,
             left: libm::sqrtf(1.0 - pan),
             right: libm::sqrtf(pan),
@@ -171,53 +226,89 @@ impl Voice {
         self.fenv = p.fenv;
     }
 
-    pub fn release(&mut self) {
-        if self.gate {
+    pub fn release(&mut self, d: &Derived) {
+        if self.gate && self.active {
             self.gate = false;
             self.t_release = self.t;
+            self.at_release = d.env.gated(self.from, self.t as f32 * DT);
         }
     }
 
-    /// Adds `n` frames of this voice to the dry bus and the two send buses.
-    pub fn run(&mut self, p: &Patch, d: &Derived, dry: &mut [[f32; 2]], delay: &mut [f32], reverb: &mut [f32]) {
+    /// The pitch factor, vibrato and filter coefficients for the next `CONTROL` frames.
+    fn control(&mut self, p: &Patch, d: &Derived) {
+        let mut bend = 1.0;
+        if self.sweep != 0.0 {
+            bend = libm::exp2f(self.sweep);
+            self.sweep *= d.sweep_k;
+            if self.sweep.abs() < 1e-4 {
+                self.sweep = 0.0;
+            }
+        }
+        if p.vibrato > 0.0 {
+            // 2^(s/12) is about 1 + s·ln 2/12 for a few semitones.
+            bend *= 1.0 + sin01(self.vibrato_phase) * p.vibrato * 0.057_762_265;
+            self.vibrato_phase += p.vibrato_rate * (CONTROL as f32 * DT);
+            if self.vibrato_phase >= 1.0 {
+                self.vibrato_phase -= 1.0;
+            }
+        }
+        self.bend = bend;
+        if p.filter != Filter::Off {
+            let g = filter_g(
+                p.cutoff
+                    * if self.fenv != 0.0 {
+                        libm::exp2f(self.fenv)
+                    } else {
+                        1.0
+                    },
+            );
+            self.fenv *= d.fenv_k;
+            if self.fenv.abs() < 1e-4 {
+                self.fenv = 0.0;
+            }
+            self.a1 = 1.0 / (1.0 + g * (g + d.k));
+            self.a2 = g * self.a1;
+            self.a3 = g * self.a2;
+        }
+    }
+
+    /// Adds `dry.len()` frames of this voice to the dry bus and the two send buses.
+    pub fn run(
+        &mut self,
+        p: &Patch,
+        d: &Derived,
+        dry: &mut [[f32; 2]],
+        delay: &mut [f32],
+        reverb: &mut [f32],
+    ) {
         let gain = p.gain * self.velocity;
-        let vibrato_dt = p.vibrato_rate * DT;
         for i in 0..dry.len() {
             let t = self.t as f32 * DT;
-            let released = (!self.gate).then(|| self.t_release as f32 * DT);
-            let level = envelope(p, self.from, t, released);
-            let silent = level <= 0.0 && (released.is_some() || t >= p.attack + p.decay);
-            if silent {
+            let level = if self.gate {
+                d.env.gated(self.from, t)
+            } else {
+                d.env
+                    .released(self.at_release, (self.t - self.t_release) as f32 * DT)
+            };
+            if level <= 0.0 && (!self.gate || t >= d.env.decay_end) {
                 self.active = false;
                 self.level = 0.0;
                 return;
             }
             self.level = level;
+            if self.t % CONTROL == 0 {
+                self.control(p, d);
+            }
             self.t = self.t.saturating_add(1);
 
-            let mut bend = 1.0;
-            if self.sweep != 0.0 {
-                bend = libm::exp2f(self.sweep);
-                self.sweep *= d.sweep_k;
-                if self.sweep.abs() < 1e-4 {
-                    self.sweep = 0.0;
-                }
-            }
-            if p.vibrato > 0.0 {
-                bend *= 1.0 + sin01(self.vibrato_phase) * p.vibrato* 0.057_762_265; // ln 2 / 12: 2^(s/12) near s = 0
-                self.vibrato_phase += vibrato_dt;
-                if self.vibrato_phase >= 1.0 {
-                    self.vibrato_phase -= 1.0;
-                }
-            }
-            let dt = (self.dt * bend).min(0.45);
+            let dt = (self.dt * self.bend).min(0.45);
             let mut x = oscillator(p.wave, self.phase, dt, p.width, &mut self.seed);
             self.phase += dt;
             if self.phase >= 1.0 {
                 self.phase -= 1.0;
             }
             if p.wave2 != Wave::Off {
-                let dt2 = (self.dt2 * bend).min(0.45);
+                let dt2 = (self.dt2 * self.bend).min(0.45);
                 x += p.level2 * oscillator(p.wave2, self.phase2, dt2, p.width, &mut self.seed);
                 self.phase2 += dt2;
                 if self.phase2 >= 1.0 {
@@ -229,22 +320,9 @@ impl Voice {
             }
 
             if p.filter != Filter::Off {
-                let g = if self.fenv != 0.0 {
-                    let g = filter_g(p.cutoff * libm::exp2f(self.fenv));
-                    self.fenv *= d.fenv_k;
-                    if self.fenv.abs() < 1e-4 {
-                        self.fenv = 0.0;
-                    }
-                    g
-                } else {
-                    d.g
-                };
-                let a1 = 1.0 / (1.0 + g * (g + d.k));
-                let a2 = g * a1;
-                let a3 = g * a2;
                 let v3 = x - self.ic2;
-                let v1 = a1 * self.ic1 + a2 * v3;
-                let v2 = self.ic2 + a2 * self.ic1 + a3 * v3;
+                let v1 = self.a1 * self.ic1 + self.a2 * v3;
+                let v2 = self.ic2 + self.a2 * self.ic1 + self.a3 * v3;
                 self.ic1 = v1 + v1 - self.ic1;
                 self.ic2 = v2 + v2 - self.ic2;
                 x = match p.filter {
@@ -293,6 +371,7 @@ pub(crate) struct Fx {
 }
 
 /// Effect settings of a song, derived once.
+#[derive(Clone, Copy)]
 pub(crate) struct FxSettings {
     pub delay_frames: u32,
     pub feedback: f32,
@@ -316,7 +395,13 @@ fn flush(x: f32) -> f32 {
 impl Fx {
     /// One frame: dry plus echoes plus reverb, then the limiter.
     #[inline]
-    pub fn frame(&mut self, s: &FxSettings, dry: [f32; 2], delay_in: f32, reverb_in: f32) -> [f32; 2] {
+    pub fn frame(
+        &mut self,
+        s: &FxSettings,
+        dry: [f32; 2],
+        delay_in: f32,
+        reverb_in: f32,
+    ) -> [f32; 2] {
         // Ping-pong: the send enters on the left, each echo crosses over.
         let at = self.delay_at as usize;
         let read = (at + DELAY_LEN - s.delay_frames as usize) % DELAY_LEN;
@@ -371,11 +456,17 @@ pub(crate) fn limit(x: f32) -> f32 {
         return x;
     }
     if !(a < f32::INFINITY) {
-        return if a.is_nan() { 0.0 } else { x.signum() * (1.0 - f32::EPSILON) };
+        return if a.is_nan() {
+            0.0
+        } else {
+            x.signum() * (1.0 - f32::EPSILON)
+        };
     }
     let u = (a - KNEE) / (1.0 - KNEE);
     let y = KNEE + (1.0 - KNEE) * (u / (1.0 + u));
     if x < 0.0 { -y } else { y }
 }
 
-const _: () = assert!(at_rate(COMBS[3]) + SPREAD <= COMB_CAP && at_rate(ALLPASSES[0]) + SPREAD <= ALLPASS_CAP);
+const _: () = assert!(
+    at_rate(COMBS[3]) + SPREAD <= COMB_CAP && at_rate(ALLPASSES[0]) + SPREAD <= ALLPASS_CAP
+);

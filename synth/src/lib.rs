@@ -16,7 +16,10 @@ mod song;
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
-pub use song::{Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS, Patch, STEPS_PER_BAR, Song, Wave};
+pub use song::{
+    Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
+    Patch, STEPS_PER_BAR, Song, Wave,
+};
 
 /// Frames per second. 48 kHz is the native rate of PipeWire and of most sound
 /// hardware (the device need not resample), and at 120 bpm a sixteenth note
@@ -39,6 +42,9 @@ pub struct Synth<'a> {
     step: u32,
     step_frame: u64,
     voices: [dsp::Voice; VOICES],
+    /// Each patch's constants, derived once.
+    derived: [dsp::Derived; MAX_PATCHES],
+    settings: dsp::FxSettings,
     fx: dsp::Fx,
     dry: [[f32; 2]; BLOCK],
     delay_bus: [f32; BLOCK],
@@ -63,6 +69,18 @@ impl<'a> Synth<'a> {
         unsafe {
             core::ptr::write_bytes(p, 0, 1);
             addr_of_mut!((*p).song).write(song);
+            addr_of_mut!((*p).settings).write(dsp::FxSettings {
+                delay_frames: ((song.delay_steps as f64 * song.step_frame(1) as f64) as u32)
+                    .clamp(1, dsp::DELAY_LEN as u32 - 1),
+                feedback: song.delay_feedback,
+                damp: song.delay_damp,
+                room: 0.7 + 0.28 * song.reverb_size,
+                room_damp: song.reverb_damp * 0.4,
+                master: song.master,
+            });
+            for (d, patch) in (*p).derived.iter_mut().zip(&song.patches) {
+                *d = dsp::Derived::new(patch);
+            }
             for (i, v) in (*p).voices.iter_mut().enumerate() {
                 v.seed = 0x9E37_79B9 ^ (i as u32).wrapping_mul(0x85EB_CA6B) | 1;
             }
@@ -73,32 +91,37 @@ impl<'a> Synth<'a> {
     /// Renders the next `out.len()` frames, stereo, each within [-1, 1].
     pub fn render(&mut self, out: &mut [[f32; 2]]) {
         let song = self.song;
-        let settings = dsp::FxSettings {
-            delay_frames: ((song.delay_steps as f64 * song.step_frame(1) as f64) as u32).clamp(1, dsp::DELAY_LEN as u32 - 1),
-            feedback: song.delay_feedback,
-            damp: song.delay_damp,
-            room: 0.7 + 0.28 * song.reverb_size,
-            room_damp: song.reverb_damp * 0.4,
-            master: song.master,
-        };
+        let settings = self.settings;
         let mut done = 0;
         while done < out.len() {
             while self.frame == self.step_frame {
                 self.start_step();
             }
-            let n = (out.len() - done).min(BLOCK).min((self.step_frame - self.frame) as usize);
+            let n = (out.len() - done)
+                .min(BLOCK)
+                .min((self.step_frame - self.frame) as usize);
             self.dry[..n].fill([0.0; 2]);
             self.delay_bus[..n].fill(0.0);
             self.reverb_bus[..n].fill(0.0);
             for (i, v) in self.voices.iter_mut().enumerate() {
                 if v.active {
-                    let patch = &song.patches[song.tracks[i / MAX_LANES].patch as usize];
-                    let derived = dsp::Derived::new(patch);
-                    v.run(patch, &derived, &mut self.dry[..n], &mut self.delay_bus[..n], &mut self.reverb_bus[..n]);
+                    let patch = song.tracks[i / MAX_LANES].patch as usize;
+                    v.run(
+                        &song.patches[patch],
+                        &self.derived[patch],
+                        &mut self.dry[..n],
+                        &mut self.delay_bus[..n],
+                        &mut self.reverb_bus[..n],
+                    );
                 }
             }
             for i in 0..n {
-                out[done + i] = self.fx.frame(&settings, self.dry[i], self.delay_bus[i], self.reverb_bus[i]);
+                out[done + i] = self.fx.frame(
+                    &settings,
+                    self.dry[i],
+                    self.delay_bus[i],
+                    self.reverb_bus[i],
+                );
             }
             self.frame += n as u64;
             done += n;
@@ -110,22 +133,27 @@ impl<'a> Synth<'a> {
         let song = self.song;
         let step = self.step;
         for track in 0..song.n_tracks as usize {
-            let patch = &song.patches[song.tracks[track].patch as usize];
+            let index = song.tracks[track].patch as usize;
+            let (patch, derived) = (&song.patches[index], &self.derived[index]);
             for lane in 0..MAX_LANES {
                 let voice = &mut self.voices[track * MAX_LANES + lane];
                 let (code, transpose) = song.code(track, lane, step);
                 match code {
-                    song::REST => voice.release(),
+                    song::REST => voice.release(derived),
                     song::HOLD => {}
                     song::SOFT => voice.trigger(patch, patch.key as i32 + transpose as i32, 0.5),
                     song::ACCENT => voice.trigger(patch, patch.key as i32 + transpose as i32, 1.0),
-                    n => voice.trigger(patch, (n - song::NOTE) as i32 + transpose as i32, 1.0),
+                    _ => voice.trigger(patch, (code - song::NOTE) as i32 + transpose as i32, 1.0),
                 }
             }
         }
         self.step += 1;
         // After the music ends nothing starts: the tails play out.
-        self.step_frame = if self.step > song.end_step { u64::MAX } else { song.step_frame(self.step) };
+        self.step_frame = if self.step > song.end_step {
+            u64::MAX
+        } else {
+            song.step_frame(self.step)
+        };
     }
 }
 

@@ -36,7 +36,8 @@ pub struct Error {
 impl Error {
     /// The offending word's text, empty when the error is about a missing one.
     pub fn found<'a>(&self, src: &'a str) -> &'a str {
-        src.get(self.start as usize..(self.start + self.len) as usize).unwrap_or("")
+        src.get(self.start as usize..(self.start + self.len) as usize)
+            .unwrap_or("")
     }
 }
 
@@ -208,17 +209,21 @@ impl Song {
     /// The envelope of the `pulse` track's notes at time `t` seconds, in [0, 1]
     /// (0 when the song names no pulse track): a pure function of `t`.
     pub fn pulse(&self, t: f32) -> f32 {
-        let Some(track) = self.pulse_track else { return 0.0 };
+        let Some(track) = self.pulse_track else {
+            return 0.0;
+        };
         if !(t >= 0.0) {
             return 0.0;
         }
         let frame = (t as f64 * RATE as f64) as u64;
         // The step playing at `frame`, then back to the note that sounds.
-        let mut step = ((frame as f64 * self.bpm as f64) / (RATE as f64 * 15.0)) as u32;
+        // Past the end every step is a rest: the last one is as good as any.
+        let last = self.end_step;
+        let mut step = ((frame as f64 * self.bpm as f64) / (RATE as f64 * 15.0)).min(last as f64) as u32;
         while step > 0 && self.step_frame(step) > frame {
             step -= 1;
         }
-        while self.step_frame(step + 1) <= frame {
+        while step < last && self.step_frame(step + 1) <= frame {
             step += 1;
         }
         let patch = &self.patches[self.tracks[track as usize].patch as usize];
@@ -241,7 +246,7 @@ impl Song {
         let seconds = |a: u64, b: u64| ((b - a) as f64 / RATE as f64) as f32;
         let t_on = self.step_frame(on);
         let released = (off <= step).then(|| seconds(t_on, self.step_frame(off)));
-        crate::dsp::envelope(patch, 0.0, seconds(t_on, frame), released).clamp(0.0, 1.0)
+        crate::dsp::envelope(patch, seconds(t_on, frame), released).clamp(0.0, 1.0)
     }
 
     /// The first frame of step `step`.
@@ -262,7 +267,8 @@ impl Song {
                 if lane >= pattern.lanes as usize {
                     return (REST, 0);
                 }
-                let i = pattern.start as usize + lane * pattern.len as usize + (step - p.step) as usize;
+                let i =
+                    pattern.start as usize + lane * pattern.len as usize + (step - p.step) as usize;
                 return (self.steps[i], p.transpose);
             }
         }
@@ -319,7 +325,14 @@ const PATCH_PROPS: &Props = &[
     ("key", 1),
 ];
 
-const HEADER_PROPS: &Props = &[("bpm", 1), ("master", 1), ("tail", 1), ("delay", 3), ("reverb", 2), ("pulse", 1)];
+const HEADER_PROPS: &Props = &[
+    ("bpm", 1),
+    ("master", 1),
+    ("tail", 1),
+    ("delay", 3),
+    ("reverb", 2),
+    ("pulse", 1),
+];
 
 fn parse(src: &str) -> Result<Song, Error> {
     let mut p = Parser {
@@ -388,7 +401,13 @@ impl<'a> Parser<'a> {
         let line_start = src[..start].rfind('\n').map_or(0, |i| i + 1);
         let line = src[..line_start].matches('\n').count() as u32 + 1;
         let column = src[line_start..start].chars().count() as u32 + 1;
-        Error { line, column, message, start: start as u32, len: len as u32 }
+        Error {
+            line,
+            column,
+            message,
+            start: start as u32,
+            len: len as u32,
+        }
     }
 
     fn error(&self, w: &Word, message: &'static str) -> Error {
@@ -400,14 +419,24 @@ impl<'a> Parser<'a> {
         self.error_at(w.start + w.text.len(), message, 0)
     }
 
-    fn words(&self, line: &'a str, offset: usize, out: &mut [Word<'a>; MAX_WORDS]) -> Result<usize, Error> {
+    fn words(
+        &self,
+        line: &'a str,
+        offset: usize,
+        out: &mut [Word<'a>; MAX_WORDS],
+    ) -> Result<usize, Error> {
         // A comment starts with a word that starts with `#` (so `F#3` is a note).
         let mut n = 0;
         let mut rest = line;
         while let Some(begin) = rest.find(|c: char| !c.is_ascii_whitespace()) {
             let tail = &rest[begin..];
-            let len = tail.find(|c: char| c.is_ascii_whitespace()).unwrap_or(tail.len());
-            let word = Word { text: &tail[..len], start: offset + (line.len() - tail.len()) };
+            let len = tail
+                .find(|c: char| c.is_ascii_whitespace())
+                .unwrap_or(tail.len());
+            let word = Word {
+                text: &tail[..len],
+                start: offset + (line.len() - tail.len()),
+            };
             if word.text.starts_with('#') {
                 break;
             }
@@ -440,9 +469,19 @@ impl<'a> Parser<'a> {
     }
 
     fn name(&self, words: &[Word<'a>], what: &'static str) -> Result<&'a str, Error> {
-        let Some(w) = words.get(1) else { return Err(self.missing(&words[0], what)) };
-        if !w.text.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_') || w.text.as_bytes()[0].is_ascii_digit() {
-            return Err(self.error(w, "a name is letters, digits and `_`, not starting with a digit"));
+        let Some(w) = words.get(1) else {
+            return Err(self.missing(&words[0], what));
+        };
+        if !w
+            .text
+            .bytes()
+            .all(|b| b.is_ascii_alphanumeric() || b == b'_')
+            || w.text.as_bytes()[0].is_ascii_digit()
+        {
+            return Err(self.error(
+                w,
+                "a name is letters, digits and `_`, not starting with a digit",
+            ));
         }
         Ok(w.text)
     }
@@ -504,7 +543,11 @@ impl<'a> Parser<'a> {
                     return Err(self.error(extra, "unexpected extra word"));
                 }
                 self.pattern_names[s.n_patterns as usize] = name;
-                s.patterns[s.n_patterns as usize] = Pattern { start: s.n_steps, len: 0, lanes: 0 };
+                s.patterns[s.n_patterns as usize] = Pattern {
+                    start: s.n_steps,
+                    len: 0,
+                    lanes: 0,
+                };
                 s.n_patterns += 1;
                 self.block = Block::Pattern(head.start);
             }
@@ -515,15 +558,22 @@ impl<'a> Parser<'a> {
                 if s.n_tracks as usize == MAX_TRACKS {
                     return Err(self.error(head, "too many tracks (12 at most)"));
                 }
-                let Some(patch) = words.get(2) else { return Err(self.missing(&words[1], "missing the track's patch")) };
-                let Some(index) = find(&self.patch_names[..s.n_patches as usize], patch.text) else {
+                let Some(patch) = words.get(2) else {
+                    return Err(self.missing(&words[1], "missing the track's patch"));
+                };
+                let Some(index) = find(&self.patch_names[..s.n_patches as usize], patch.text)
+                else {
                     return Err(self.error(patch, "unknown patch"));
                 };
                 if let Some(extra) = words.get(3) {
                     return Err(self.error(extra, "unexpected extra word"));
                 }
                 self.track_names[s.n_tracks as usize] = name;
-                s.tracks[s.n_tracks as usize] = Track { patch: index as u8, first: s.n_placements, count: 0 };
+                s.tracks[s.n_tracks as usize] = Track {
+                    patch: index as u8,
+                    first: s.n_placements,
+                    count: 0,
+                };
                 s.n_tracks += 1;
                 self.block = Block::Track;
             }
@@ -532,7 +582,10 @@ impl<'a> Parser<'a> {
     }
 
     fn lookup(&self, props: &Props, w: &Word, unknown: &'static str) -> Result<usize, Error> {
-        props.iter().position(|(name, _)| *name == w.text).ok_or_else(|| self.error(w, unknown))
+        props
+            .iter()
+            .position(|(name, _)| *name == w.text)
+            .ok_or_else(|| self.error(w, unknown))
     }
 
     fn header(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
@@ -573,8 +626,13 @@ impl<'a> Parser<'a> {
 
     fn patch_property(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
         let head = &words[0];
-        if HEADER_PROPS.iter().any(|(n, _)| *n == head.text) && !PATCH_PROPS.iter().any(|(n, _)| *n == head.text) {
-            return Err(self.error(head, "song settings come before the first patch, pattern or track"));
+        if HEADER_PROPS.iter().any(|(n, _)| *n == head.text)
+            && !PATCH_PROPS.iter().any(|(n, _)| *n == head.text)
+        {
+            return Err(self.error(
+                head,
+                "song settings come before the first patch, pattern or track",
+            ));
         }
         let prop = self.lookup(PATCH_PROPS, head, "unknown patch property")?;
         let (name, count) = PATCH_PROPS[prop];
@@ -590,7 +648,12 @@ impl<'a> Parser<'a> {
         match name {
             "wave" | "wave2" => {
                 let w = word_value(self, 1)?;
-                let wave = wave(w).ok_or_else(|| self.error(&words[1], "unknown wave (sine, triangle, saw, square, noise)"))?;
+                let wave = wave(w).ok_or_else(|| {
+                    self.error(
+                        &words[1],
+                        "unknown wave (sine, triangle, saw, square, noise)",
+                    )
+                })?;
                 if name == "wave" {
                     if let Some(extra) = words.get(2) {
                         return Err(self.error(extra, "unexpected extra word"));
@@ -621,7 +684,9 @@ impl<'a> Parser<'a> {
             }
             "key" => {
                 let w = word_value(self, 1)?;
-                let code = note(w).ok_or_else(|| self.error(&words[1], "expected a note such as `A4` or `C#2`"))?;
+                let code = note(w).ok_or_else(|| {
+                    self.error(&words[1], "expected a note such as `A4` or `C#2`")
+                })?;
                 if let Some(extra) = words.get(2) {
                     return Err(self.error(extra, "unexpected extra word"));
                 }
@@ -634,14 +699,23 @@ impl<'a> Parser<'a> {
                 match name {
                     "width" => p.width = v[0].clamp(0.01, 0.99),
                     "noise" => p.noise = v[0].clamp(0.0, 4.0),
-                    "sweep" => (p.sweep, p.sweep_time) = (v[0].clamp(-8.0, 8.0), time(v[1]).max(1e-4)),
-                    "env" => (p.attack, p.decay, p.sustain, p.release) = (time(v[0]), time(v[1]), v[2].clamp(0.0, 1.0), time(v[3])),
-                    "fenv" => (p.fenv, p.fenv_time) = (v[0].clamp(-10.0, 10.0), time(v[1]).max(1e-4)),
+                    "sweep" => {
+                        (p.sweep, p.sweep_time) = (v[0].clamp(-8.0, 8.0), time(v[1]).max(1e-4))
+                    }
+                    "env" => {
+                        (p.attack, p.decay, p.sustain, p.release) =
+                            (time(v[0]), time(v[1]), v[2].clamp(0.0, 1.0), time(v[3]))
+                    }
+                    "fenv" => {
+                        (p.fenv, p.fenv_time) = (v[0].clamp(-10.0, 10.0), time(v[1]).max(1e-4))
+                    }
                     "gain" => p.gain = v[0].clamp(0.0, 4.0),
                     "pan" => p.pan = v[0].clamp(-1.0, 1.0),
                     "delay" => p.delay = v[0].clamp(0.0, 2.0),
                     "reverb" => p.reverb = v[0].clamp(0.0, 2.0),
-                    _ => (p.vibrato, p.vibrato_rate) = (v[0].clamp(0.0, 12.0), v[1].clamp(0.0, 50.0)),
+                    _ => {
+                        (p.vibrato, p.vibrato_rate) = (v[0].clamp(0.0, 12.0), v[1].clamp(0.0, 50.0))
+                    }
                 }
             }
         }
@@ -662,7 +736,12 @@ impl<'a> Parser<'a> {
                 "_" => HOLD,
                 "x" => SOFT,
                 "X" => ACCENT,
-                t => note(t).ok_or_else(|| self.error(w, "expected a step: a note such as `C#3`, `x`, `X`, `.` or `_`"))?,
+                t => note(t).ok_or_else(|| {
+                    self.error(
+                        w,
+                        "expected a step: a note such as `C#3`, `x`, `X`, `.` or `_`",
+                    )
+                })?,
             };
             let s = &mut self.song;
             if s.n_steps as usize == MAX_STEPS {
@@ -676,7 +755,10 @@ impl<'a> Parser<'a> {
             return Err(self.error(&words[0], "a lane needs at least one step"));
         }
         if pattern.lanes > 0 && len != pattern.len {
-            return Err(self.error(&words[0], "this lane's length differs from the pattern's first lane"));
+            return Err(self.error(
+                &words[0],
+                "this lane's length differs from the pattern's first lane",
+            ));
         }
         let p = &mut self.song.patterns[index];
         p.len = len;
@@ -686,28 +768,57 @@ impl<'a> Parser<'a> {
 
     fn placement(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
         let head = &words[0];
-        let bar = self.number(head).map_err(|_| self.error(head, "expected a bar number"))?;
+        let bar = self
+            .number(head)
+            .map_err(|_| self.error(head, "expected a bar number"))?;
         if !(bar >= 0.0 && bar <= 10_000.0 && bar == (bar as u32) as f32) {
             return Err(self.error(head, "expected a bar number"));
         }
-        let Some(_) = words.get(1) else { return Err(self.missing(head, "missing a pattern")) };
+        let Some(_) = words.get(1) else {
+            return Err(self.missing(head, "missing a pattern"));
+        };
         let mut step = bar as u32 * STEPS_PER_BAR;
         let track_index = self.song.n_tracks as usize - 1;
         let mut last: Option<Placement> = None;
         for w in &words[1..] {
-            let (repeat, placed) = match (w.text.strip_prefix('x').and_then(|n| n.parse::<u32>().ok()), last) {
-                (Some(n), Some(p)) if n >= 1 && n <= 256 && self.pattern_names[..self.song.n_patterns as usize].iter().all(|&name| name != w.text) => (n - 1, p),
+            let (repeat, placed) = match (
+                w.text.strip_prefix('x').and_then(|n| n.parse::<u32>().ok()),
+                last,
+            ) {
+                (Some(n), Some(p))
+                    if n >= 1
+                        && n <= 256
+                        && self.pattern_names[..self.song.n_patterns as usize]
+                            .iter()
+                            .all(|&name| name != w.text) =>
+                {
+                    (n - 1, p)
+                }
                 _ => {
                     let (name, transpose) = match w.text.find(['+', '-']) {
                         Some(i) => {
-                            let t = decimal(&w.text[i..]).filter(|t| *t == (*t as i32) as f32 && (-48.0..=48.0).contains(t));
-                            let t = t.ok_or_else(|| self.error(w, "expected a transposition in semitones, such as `bass+5`"))?;
+                            let t = decimal(&w.text[i..])
+                                .filter(|t| *t == (*t as i32) as f32 && (-48.0..=48.0).contains(t));
+                            let t = t.ok_or_else(|| {
+                                self.error(
+                                    w,
+                                    "expected a transposition in semitones, such as `bass+5`",
+                                )
+                            })?;
                             (&w.text[..i], t as i8)
                         }
                         None => (w.text, 0),
                     };
-                    let pattern = find(&self.pattern_names[..self.song.n_patterns as usize], name).ok_or_else(|| self.error(w, "unknown pattern"))?;
-                    (1, Placement { step: 0, pattern: pattern as u8, transpose })
+                    let pattern = find(&self.pattern_names[..self.song.n_patterns as usize], name)
+                        .ok_or_else(|| self.error(w, "unknown pattern"))?;
+                    (
+                        1,
+                        Placement {
+                            step: 0,
+                            pattern: pattern as u8,
+                            transpose,
+                        },
+                    )
                 }
             };
             for _ in 0..repeat {
