@@ -448,7 +448,7 @@ impl Fx {
 const KNEE: f32 = 0.6;
 
 /// The soft limiter: the identity up to the knee, then a curve that meets it
-/// with slope 1 and never reaches full scale; NaN becomes silence.
+/// with slope 1 and approaches full scale, never past it; NaN becomes silence.
 #[inline]
 pub(crate) fn limit(x: f32) -> f32 {
     let a = x.abs();

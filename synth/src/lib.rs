@@ -31,7 +31,7 @@ const VOICES: usize = MAX_TRACKS * MAX_LANES;
 /// Frames mixed per inner block.
 const BLOCK: usize = 256;
 
-/// The streaming renderer. Its state is fixed-size (about 340 KB, mostly the
+/// The streaming renderer. Its state is fixed-size (about 330 KB, mostly the
 /// delay and reverb lines): build it in place with [`Synth::init`] (into a
 /// `Box<MaybeUninit<Synth>>` or a static) where a thread's stack is small.
 pub struct Synth<'a> {
