@@ -95,7 +95,8 @@ fn intro_ends_on_the_clock_and_reports_its_frame_rate() {
     let file = dir.join("short.timeline");
     std::fs::write(&file, small_timeline("0 0 1", 1.5)).unwrap();
     let began = Instant::now();
-    let args = ["--timeline", file.to_str().unwrap(), "--fps", "--size", "320x180"];
+    // Muted: a machine without a sound device adds its one line to stderr.
+    let args = ["--timeline", file.to_str().unwrap(), "--fps", "--mute", "--size", "320x180"];
     let mut app = display.launch(Path::new(RAYTRO), &args, &[]).unwrap();
     let status = app.wait_exit(PATIENCE).expect("a 1.5 s intro did not end by itself");
     let took = began.elapsed();
@@ -211,7 +212,7 @@ fn keys_held_at_launch_do_nothing() {
 fn a_16_bit_display_is_one_plain_line() {
     let dir = scratch("depth16");
     let Some(display) = display_at_depth(&dir, 16) else { return };
-    let mut app = display.launch(Path::new(RAYTRO), &["--size", "320x180"], &[]).unwrap();
+    let mut app = display.launch(Path::new(RAYTRO), &["--mute", "--size", "320x180"], &[]).unwrap();
     let status = app.wait_exit(PATIENCE).expect("the player neither played nor quit on a 16-bit display");
     let stderr = app.stderr();
     assert_eq!(status.code(), Some(1), "{status}; stderr: {stderr}");
