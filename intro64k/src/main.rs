@@ -1,7 +1,8 @@
 //! `raytro-64k`: the intro in one small executable. The engine renders
 //! exactly as in the player; the presenter around it is libc, Xlib opened at
 //! run time and a pthread pool, without std, formatting or unwinding, so the
-//! packed file fits 64 KiB (see docs/64k.md).
+//! packed file fits 64 KiB (see docs/64k.md). The soundtrack plays as in the
+//! player (`sound.rs`), and the picture follows it.
 //!
 //! Exit status: 0 at the end of the intro or when the user quits, 2 for bad
 //! arguments, 1 for anything else (no display, no libX11, no memory).
@@ -9,6 +10,7 @@
 #![no_main]
 
 mod args;
+mod sound;
 mod sys;
 mod threads;
 mod x11;
@@ -21,6 +23,7 @@ use raytro_engine::frame::{Frame, MAX_SIDE};
 use raytro_engine::governor::{internal_size, Governor};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
+use raytro_pcm::clock::Follow;
 use sys::Mem;
 use threads::Pool;
 use x11::Event;
@@ -118,6 +121,11 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
     let mut governor = if hold.is_some() { Governor::fixed(1.0) } else { Governor::auto(RATE) };
     // The frame at internal resolution, grown to the largest seen.
     let mut inner = Mem::new(0, || 0u32).unwrap_or_else(|| sys::out_of_memory());
+    // A held frame is a still: no sound.
+    if hold.is_none() {
+        sound::play(sound::Start { start, clock, end });
+    }
+    let mut follow = Follow::new(start as f64, clock);
     // Size of the frame on show, if any.
     let mut shown = None;
     loop {
@@ -137,8 +145,17 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
             continue;
         }
         let began = sys::now();
-        let t = hold.unwrap_or_else(|| start + (began - clock) as f32);
+        let t = hold.unwrap_or_else(|| match sound::state() {
+            // The sound starts at `start`: the picture waits there for it.
+            sound::WAITING => {
+                follow = Follow::new(start as f64, began);
+                start
+            }
+            sound::PLAYING => follow.at(began, sound::heard()) as f32,
+            _ => follow.at(began, None) as f32,
+        });
         if hold.is_none() && t >= end {
+            sound::finish();
             sys::exit(0);
         }
         let (width, height) = window.size();

@@ -36,6 +36,7 @@ unsafe extern "C" {
     fn sysconf(name: c_int) -> c_long;
     fn clock_gettime(clock: c_int, ts: *mut Timespec) -> c_int;
     fn clock_nanosleep(clock: c_int, flags: c_int, at: *const Timespec, left: *mut Timespec) -> c_int;
+    fn nanosleep(duration: *const Timespec, left: *mut Timespec) -> c_int;
     fn syscall(n: c_long, ...) -> c_long;
     pub fn pthread_create(
         thread: *mut c_ulong,
@@ -122,6 +123,14 @@ pub fn sleep_until(at: f64) {
     // SAFETY: `ts` is a valid timespec; a signal may end the sleep early,
     // which only shows the next frame sooner.
     unsafe { clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, null_mut()) };
+}
+
+/// Sleeps for about `seconds` (less if a signal comes).
+pub fn sleep(seconds: f64) {
+    let sec = seconds as i64;
+    let ts = Timespec { sec, nsec: ((seconds - sec as f64) * 1e9) as i64 };
+    // SAFETY: a valid timespec; the time left is not wanted.
+    unsafe { nanosleep(&ts, null_mut()) };
 }
 
 /// Number of online CPUs, at least 1.
