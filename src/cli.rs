@@ -4,6 +4,7 @@
 
 use lexopt::{Arg, Parser};
 use raytro_engine::frame::MAX_SIDE;
+use raytro_engine::governor::Steps;
 use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
 use std::path::PathBuf;
 
@@ -56,6 +57,8 @@ BENCH --shown OPTIONS (the intro replayed in real time as the player plays it):
     --rate HZ           refresh rate [default: 60]
     --scale S           auto (the player's governor) or a fixed factor
                         [default: both auto and 1 with square 8]
+    --governor G        what the governor lowers: ladder (the player's: quality
+                        rungs at full size, then the scale) or scale [default: ladder]
     --square N          adaptive square size [default: 8]
     --quick             five spans of 3 s instead of the whole intro
     --out DIR           where the table, CSV and chart go [default: target/bench-shown]
@@ -141,6 +144,8 @@ pub struct Bench {
     pub size: Option<(u32, u32)>,
     pub rate: Option<f32>,
     pub scale: Option<Scale>,
+    /// The steps the governor walks: the player's ladder, or the scale alone.
+    pub governor: Option<Steps>,
     pub square: Option<u32>,
     /// Where the report goes; by default `target/bench` (quick: `target/bench-quick`;
     /// `--shown`: `target/bench-shown`, quick: `target/bench-shown-quick`).
@@ -314,7 +319,7 @@ fn parse_scene(p: &mut Parser) -> Result<Command, String> {
 }
 
 fn parse_bench(p: &mut Parser) -> Result<Command, String> {
-    let mut b = Bench { quick: false, shown: false, size: None, rate: None, scale: None, square: None, out: None, threads: None };
+    let mut b = Bench { quick: false, shown: false, size: None, rate: None, scale: None, governor: None, square: None, out: None, threads: None };
     let mut timeline = None;
     while let Some(arg) = next_option(p)? {
         if common(&arg, p, &mut timeline, &mut b.threads)? {
@@ -331,13 +336,17 @@ fn parse_bench(p: &mut Parser) -> Result<Command, String> {
             "--size" => b.size = Some(size(p)?),
             "--rate" => b.rate = Some(positive(p, "--rate", 1000.0)?),
             "--scale" => b.scale = Some(scale(p)?),
+            "--governor" => b.governor = Some(governor(p)?),
             "--square" => b.square = Some(count(p, "--square", 1, MAX_SQUARE)?),
             other => return Err(unexpected(other)),
         }
     }
-    let shown_only = [(b.size.is_some(), "--size"), (b.rate.is_some(), "--rate"), (b.scale.is_some(), "--scale"), (b.square.is_some(), "--square")];
+    let shown_only = [(b.size.is_some(), "--size"), (b.rate.is_some(), "--rate"), (b.scale.is_some(), "--scale"), (b.governor.is_some(), "--governor"), (b.square.is_some(), "--square")];
     if let Some((_, flag)) = shown_only.iter().find(|(given, _)| *given && !b.shown) {
         return Err(format!("{flag} goes with `bench --shown`"));
+    }
+    if b.governor.is_some() && matches!(b.scale, Some(Scale::Fixed(_))) {
+        return Err("--governor goes with --scale auto, not a fixed scale".into());
     }
     Ok(Command::Bench(b))
 }
@@ -398,6 +407,14 @@ fn scale(p: &mut Parser) -> Result<Scale, String> {
         _ if s == "auto" => Ok(Scale::Auto),
         Ok(v) if (0.1..=1.0).contains(&v) => Ok(Scale::Fixed(v)),
         _ => Err(format!("--scale: expected `auto` or a factor from 0.1 to 1, got `{s}`")),
+    }
+}
+
+fn governor(p: &mut Parser) -> Result<Steps, String> {
+    match text(p, "--governor")?.as_str() {
+        "ladder" => Ok(Steps::Ladder),
+        "scale" => Ok(Steps::Scales),
+        other => Err(format!("--governor: expected `ladder` or `scale`, got `{other}`")),
     }
 }
 
@@ -470,7 +487,9 @@ mod tests {
         assert!(b.shown && b.quick);
         assert_eq!((b.size, b.rate, b.scale, b.square), (Some((640, 360)), Some(30.0), Some(Scale::Fixed(1.0)), Some(16)));
         let Command::Bench(b) = run(&["bench", "--shown"]).unwrap() else { panic!("not bench") };
-        assert_eq!((b.size, b.rate, b.scale, b.square), (None, None, None, None));
+        assert_eq!((b.size, b.rate, b.scale, b.governor, b.square), (None, None, None, None, None));
+        let Command::Bench(b) = run(&["bench", "--shown", "--governor", "scale"]).unwrap() else { panic!("not bench") };
+        assert_eq!(b.governor, Some(Steps::Scales));
     }
 
     #[test]
@@ -511,6 +530,9 @@ mod tests {
             (&["bench", "--shown", "--rate", "0"], "above 0"),
             (&["bench", "--shown", "--size", "0x5"], "at least 1"),
             (&["bench", "--shown", "--scale", "3"], "--scale"),
+            (&["bench", "--shown", "--governor", "fast"], "expected `ladder` or `scale`"),
+            (&["bench", "--governor", "scale"], "goes with `bench --shown`"),
+            (&["bench", "--shown", "--governor", "scale", "--scale", "0.5"], "not a fixed scale"),
             (&["--size"], "needs a value"),
         ] {
             let e = run(args).unwrap_err();

@@ -4,6 +4,7 @@
 
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
+use raytro::engine::governor::Steps;
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::{audio, bench, image, intro, player, render, scene_json, shown};
@@ -77,11 +78,12 @@ fn run() -> Result<(), Failure> {
         Command::Bench(b) if b.shown => {
             let out = b.out.unwrap_or_else(|| if b.quick { "target/bench-shown-quick" } else { "target/bench-shown" }.into());
             let square = b.square.unwrap_or(raytro::engine::subdivision::DEFAULT_SQUARE);
+            let governed = shown::Config { mode: shown::Mode::Governed(b.governor.unwrap_or(Steps::Ladder)), square };
             let configs = match b.scale {
-                Some(cli::Scale::Auto) => vec![shown::Config { mode: shown::Mode::Governed, square }],
                 Some(cli::Scale::Fixed(s)) => vec![shown::Config { mode: shown::Mode::Fixed(s), square }],
-                None if b.square.is_some() => vec![shown::Config { mode: shown::Mode::Governed, square }],
-                None => vec![shown::Config { mode: shown::Mode::Governed, square }, shown::Config { mode: shown::Mode::Fixed(1.0), square }],
+                Some(cli::Scale::Auto) => vec![governed],
+                None if b.square.is_some() || b.governor.is_some() => vec![governed],
+                None => vec![governed, shown::Config { mode: shown::Mode::Fixed(1.0), square }],
             };
             let sizes = b.size.map_or(shown::SIZES.to_vec(), |s| vec![s]);
             shown::run(&shown::Options { quick: b.quick, sizes, rate: b.rate.unwrap_or(60.0), configs, out }).map_err(Failure::Runtime)

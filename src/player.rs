@@ -11,7 +11,7 @@ use crate::cli::{Play, Scale};
 use crate::intro::{Source, Watched};
 use crate::render;
 use raytro_engine::frame::Frame;
-use raytro_engine::governor::{internal_size, Governor};
+use raytro_engine::governor::{internal_size, Governor, Step};
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
 use raytro_synth::Song;
@@ -167,6 +167,7 @@ struct Shown {
     t: f32,
     width: u32,
     height: u32,
+    rung: u32,
     /// Reload count of the timeline it was traced from.
     generation: u64,
 }
@@ -295,19 +296,20 @@ impl<'a> Player<'a> {
             self.image.resize(w as usize * h as usize, 0);
         }
         self.next_frame = now + Duration::from_secs_f32(1.0 / TARGET_FPS);
-        let scale = self.governor.scale();
+        let step = self.governor.step();
+        let scale = step.scale;
         let (iw, ih) = internal_size(w, h, scale);
         let inner = &mut self.image[..iw as usize * ih as usize];
-        let wanted = Shown { t, width: iw, height: ih, generation: self.generation };
+        let wanted = Shown { t, width: iw, height: ih, rung: step.rung, generation: self.generation };
         if self.shown != Some(wanted) {
             let moment = self.timelines.current().eval(t);
             let frame = Frame::new(&moment.scene, &moment.texts, iw, ih);
             let began = Instant::now();
-            render::render(&frame, &self.settings, inner);
+            render::render(&frame, &step.settings(&self.settings), inner);
             let took = began.elapsed();
             self.shown = Some(wanted);
             self.governor.observe(took.as_secs_f32());
-            if let Some(title) = self.meter.frame(now, took, scale) {
+            if let Some(title) = self.meter.frame(now, took, step) {
                 view.window.set_title(&title);
             }
         }
@@ -446,6 +448,7 @@ struct Meter {
     frames: u64,
     render: Duration,
     scale_sum: f64,
+    rung_sum: f64,
     /// The current second: its start, frames and render time.
     lap: Instant,
     lap_frames: u32,
@@ -454,17 +457,18 @@ struct Meter {
 
 impl Meter {
     fn new(enabled: bool, now: Instant) -> Meter {
-        Meter { enabled, began: now, frames: 0, render: Duration::ZERO, scale_sum: 0.0, lap: now, lap_frames: 0, lap_render: Duration::ZERO }
+        Meter { enabled, began: now, frames: 0, render: Duration::ZERO, scale_sum: 0.0, rung_sum: 0.0, lap: now, lap_frames: 0, lap_render: Duration::ZERO }
     }
 
     /// Counts a frame; about once a second, the new window title.
-    fn frame(&mut self, now: Instant, render: Duration, scale: f32) -> Option<String> {
+    fn frame(&mut self, now: Instant, render: Duration, step: Step) -> Option<String> {
         if !self.enabled {
             return None;
         }
         self.frames += 1;
         self.render += render;
-        self.scale_sum += scale as f64;
+        self.scale_sum += step.scale as f64;
+        self.rung_sum += step.rung as f64;
         self.lap_frames += 1;
         self.lap_render += render;
         let lap = now.saturating_duration_since(self.lap).as_secs_f32();
@@ -472,10 +476,11 @@ impl Meter {
             return None;
         }
         let title = format!(
-            "raytro: {:.1} fps, render {:.1} ms, scale {:.2}",
+            "raytro: {:.1} fps, render {:.1} ms, rung {}, scale {:.2}",
             self.lap_frames as f32 / lap,
             self.lap_render.as_secs_f32() * 1e3 / self.lap_frames as f32,
-            scale
+            step.rung,
+            step.scale
         );
         (self.lap, self.lap_frames, self.lap_render) = (now, 0, Duration::ZERO);
         Some(title)
@@ -485,11 +490,12 @@ impl Meter {
         let seconds = now.saturating_duration_since(self.began).as_secs_f64();
         let per_frame = |v: f64| if self.frames == 0 { 0.0 } else { v / self.frames as f64 };
         format!(
-            "{} frames in {:.1} s: {:.1} fps, mean render {:.1} ms, mean scale {:.2}",
+            "{} frames in {:.1} s: {:.1} fps, mean render {:.1} ms, mean rung {:.1}, mean scale {:.2}",
             self.frames,
             seconds,
             if seconds > 0.0 { self.frames as f64 / seconds } else { 0.0 },
             per_frame(self.render.as_secs_f64() * 1e3),
+            per_frame(self.rung_sum),
             per_frame(self.scale_sum)
         )
     }
@@ -514,10 +520,10 @@ mod tests {
     fn summary_reports_means() {
         let t0 = Instant::now();
         let mut m = Meter::new(true, t0);
-        m.frame(t0, Duration::from_millis(10), 0.5);
-        m.frame(t0, Duration::from_millis(30), 1.0);
+        m.frame(t0, Duration::from_millis(10), Step { rung: 9, scale: 0.5 });
+        m.frame(t0, Duration::from_millis(30), Step { rung: 4, scale: 1.0 });
         let line = m.summary(t0 + Duration::from_secs(2));
-        assert_eq!(line, "2 frames in 2.0 s: 1.0 fps, mean render 20.0 ms, mean scale 0.75");
+        assert_eq!(line, "2 frames in 2.0 s: 1.0 fps, mean render 20.0 ms, mean rung 6.5, mean scale 0.75");
     }
 
     #[test]

@@ -9,8 +9,8 @@
 //! of its time and settings, so the copy is the frame that was shown.
 
 use crate::engine::frame::Frame;
-use crate::engine::governor::{internal_size, Governor};
-use crate::engine::subdivision::Settings;
+use crate::engine::governor::{internal_size, Governor, Step, Steps};
+use crate::engine::subdivision::{Settings, LADDER};
 use crate::engine::timeline::Timeline;
 use crate::{bench, image, intro, render};
 use std::fmt::Write as _;
@@ -20,8 +20,8 @@ use std::time::{Duration, Instant};
 /// How the internal resolution is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Mode {
-    /// As the player: the governor.
-    Governed,
+    /// As the player: the governor walking `Steps` (the player's is the ladder).
+    Governed(Steps),
     /// A fixed scale, as `raytro --scale S`.
     Fixed(f32),
 }
@@ -45,6 +45,8 @@ pub struct Options {
 pub const SIZES: [(u32, u32); 2] = [(1920, 1080), (1280, 720)];
 /// Intro spans of the quick run: three seconds in each shot.
 const QUICK_SPANS: [(f32, f32); 5] = [(4.0, 7.0), (16.0, 19.0), (30.0, 33.0), (44.0, 47.0), (57.0, 60.0)];
+/// The last rung of the ladder, for the chart's rung line.
+const RUNGS: f32 = (LADDER.len() - 1) as f32;
 /// Seconds between sampled frames.
 const SAMPLE_STEP: f32 = 0.5;
 const QUICK_SAMPLE_STEP: f32 = 0.5;
@@ -53,7 +55,7 @@ const QUICK_SAMPLE_STEP: f32 = 0.5;
 #[derive(Clone, Copy, Debug)]
 struct Sample {
     t: f32,
-    scale: f32,
+    step: Step,
     square: u32,
     psnr: f64,
     flip: f64,
@@ -67,6 +69,7 @@ struct Replay {
     frames: usize,
     over_budget: usize,
     scale_sum: f64,
+    rung_sum: f64,
     render_s: f64,
     upscale_s: f64,
     samples: Vec<Sample>,
@@ -93,7 +96,8 @@ impl Replay {
 
 fn config_name(c: Config) -> String {
     match c.mode {
-        Mode::Governed => format!("player (governed), square {}", c.square),
+        Mode::Governed(Steps::Ladder) => format!("player (governed: ladder), square {}", c.square),
+        Mode::Governed(Steps::Scales) => format!("governed by scale only, square {}", c.square),
         Mode::Fixed(s) => format!("scale {s}, square {}", c.square),
     }
 }
@@ -108,11 +112,11 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
     // window's own.
     let mut inner = vec![0u32; (w * h) as usize];
     let mut shown = vec![0u32; (w * h) as usize];
-    let mut r = Replay { size, config, seconds: 0.0, frames: 0, over_budget: 0, scale_sum: 0.0, render_s: 0.0, upscale_s: 0.0, samples: Vec::new() };
+    let mut r = Replay { size, config, seconds: 0.0, frames: 0, over_budget: 0, scale_sum: 0.0, rung_sum: 0.0, render_s: 0.0, upscale_s: 0.0, samples: Vec::new() };
     for &(from, to) in spans {
         // Each span is a fresh `raytro --start FROM`.
         let mut governor = match config.mode {
-            Mode::Governed => Governor::auto(rate),
+            Mode::Governed(steps) => Governor::walking(steps, rate),
             Mode::Fixed(s) => Governor::fixed(s),
         };
         let origin = Instant::now();
@@ -131,23 +135,24 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
                 break;
             }
             next_frame = now + period;
-            let scale = governor.scale();
-            let (iw, ih) = internal_size(w, h, scale);
+            let chosen = governor.step();
+            let (iw, ih) = internal_size(w, h, chosen.scale);
             let buffer = &mut inner[..(iw * ih) as usize];
             let began = Instant::now();
             let moment = timeline.eval(t);
-            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &settings, buffer);
+            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &chosen.settings(&settings), buffer);
             let rendered = Instant::now();
             governor.observe((rendered - began).as_secs_f32());
             render::upscale(buffer, iw, ih, &mut shown, w, h);
             let done = Instant::now();
             r.frames += 1;
-            r.scale_sum += scale as f64;
+            r.scale_sum += chosen.scale as f64;
+            r.rung_sum += chosen.rung as f64;
             r.render_s += (rendered - began).as_secs_f64();
             r.upscale_s += (done - rendered).as_secs_f64();
             r.over_budget += (done - began > period) as usize;
             if t >= next_sample {
-                r.samples.push(Sample { t, scale, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
+                r.samples.push(Sample { t, step: chosen, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
                 while next_sample <= t {
                     next_sample += step;
                 }
@@ -160,8 +165,8 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
 /// The frame shown at `sample`, rendered again, against the reference.
 fn measure(timeline: &Timeline, size: (u32, u32), sample: &mut Sample, reference: &[u32], with_flip: bool) {
     let (w, h) = size;
-    let settings = Settings { square: sample.square, ..Settings::default() };
-    let (iw, ih) = internal_size(w, h, sample.scale);
+    let settings = sample.step.settings(&Settings { square: sample.square, ..Settings::default() });
+    let (iw, ih) = internal_size(w, h, sample.step.scale);
     let (inner, _) = render::render_at(timeline, sample.t, iw, ih, &settings);
     let mut shown = vec![0; (w * h) as usize];
     render::upscale(&inner, iw, ih, &mut shown, w, h);
@@ -191,8 +196,8 @@ pub fn run(options: &Options) -> Result<(), String> {
                 measure(&timeline, size, s, &reference, with_flip);
             }
             let (mean, worst, p5) = r.psnr();
-            println!("shown {}x{} @{} Hz: {:.1} fps, PSNR mean {:.1} dB, worst {:.1} dB  [{}: 5th percentile {:.1} dB, mean scale {:.2}, {:.1}% over budget]",
-                size.0, size.1, options.rate, r.fps(), mean, worst, r.name(), p5, r.scale_sum / r.frames.max(1) as f64,
+            println!("shown {}x{} @{} Hz: {:.1} fps, PSNR mean {:.1} dB, worst {:.1} dB  [{}: 5th percentile {:.1} dB, mean rung {:.1}, mean scale {:.2}, {:.1}% over budget]",
+                size.0, size.1, options.rate, r.fps(), mean, worst, r.name(), p5, r.rung_sum / r.frames.max(1) as f64, r.scale_sum / r.frames.max(1) as f64,
                 100.0 * r.over_budget as f64 / r.frames.max(1) as f64);
             replays.push(r);
         }
@@ -222,38 +227,39 @@ fn markdown(replays: &[Replay], options: &Options) -> String {
     let _ = writeln!(s, "# raytro bench --shown{}\n", if options.quick { " (quick)" } else { "" });
     let _ = writeln!(s, "Machine: {}.  ", bench::machine());
     let _ = writeln!(s, "Command: `{}`. The intro replayed as the player plays it, in real time at", command(options));
-    let _ = writeln!(s, "{} Hz{}: the wall clock drives the intro, the governor picks each frame's internal", options.rate,
+    let _ = writeln!(s, "{} Hz{}: the wall clock drives the intro, the governor picks each frame's rung and internal", options.rate,
         if options.quick { format!(" over {} spans of 3 s (one per shot)", QUICK_SPANS.len()) } else { " from start to end".into() });
     let _ = writeln!(s, "scale, frames are rendered and up-scaled by the player's code. A frame's time is its");
     let _ = writeln!(s, "render plus up-scaling; over budget means more than one refresh period. The first");
     let _ = writeln!(s, "frame shown after every {} s is compared with the per-pixel reference of its t.\n",
         if options.quick { QUICK_SAMPLE_STEP } else { SAMPLE_STEP });
-    let _ = writeln!(s, "| size | configuration | frames shown/s | PSNR mean dB | PSNR worst dB | PSNR 5th pct dB | ꟻLIP mean | mean scale | over budget | mean render ms | mean up-scale ms | samples |");
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "| size | configuration | frames shown/s | PSNR mean dB | PSNR worst dB | PSNR 5th pct dB | ꟻLIP mean | mean rung | mean scale | over budget | mean render ms | mean up-scale ms | samples |");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in replays {
         let (mean, worst, p5) = r.psnr();
         let n = r.frames.max(1) as f64;
-        let _ = writeln!(s, "| {}x{} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {} | {:.3} | {:.1}% | {:.2} | {:.2} | {} |",
+        let _ = writeln!(s, "| {}x{} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {} | {:.2} | {:.3} | {:.1}% | {:.2} | {:.2} | {} |",
             r.size.0, r.size.1, r.name(), r.fps(), mean, worst, p5, r.flip().map_or("–".into(), |f| format!("{f:.4}")),
-            r.scale_sum / n, 100.0 * r.over_budget as f64 / n, r.render_s * 1e3 / n, r.upscale_s * 1e3 / n, r.samples.len());
+            r.rung_sum / n, r.scale_sum / n, 100.0 * r.over_budget as f64 / n, r.render_s * 1e3 / n, r.upscale_s * 1e3 / n, r.samples.len());
     }
-    let _ = writeln!(s, "\n![shown PSNR and internal scale against t](shown.svg)");
+    let _ = writeln!(s, "\nThe chart: shown PSNR (top) and, below, the internal scale (solid) and the rung (dashed: rung 0 at 1, rung {} at 0) against t.", LADDER.len() - 1);
+    let _ = writeln!(s, "\n![shown PSNR, internal scale and rung against t](shown.svg)");
     s
 }
 
 fn csv(replays: &[Replay]) -> String {
-    let mut s = String::from("width,height,configuration,t,scale,square,psnr_db,flip\n");
+    let mut s = String::from("width,height,configuration,t,rung,scale,square,psnr_db,flip\n");
     for r in replays {
         for x in &r.samples {
-            let _ = writeln!(s, "{},{},{},{:.4},{:.3},{},{:.3},{}", r.size.0, r.size.1, r.name().replace(',', ";"), x.t, x.scale, x.square,
+            let _ = writeln!(s, "{},{},{},{:.4},{},{:.3},{},{:.3},{}", r.size.0, r.size.1, r.name().replace(',', ";"), x.t, x.step.rung, x.step.scale, x.square,
                 x.psnr.min(99.0), if x.flip.is_finite() { format!("{:.5}", x.flip) } else { String::new() });
         }
     }
     s
 }
 
-/// One panel per size: shown PSNR (top) and internal scale (bottom) against
-/// t, a line per configuration.
+/// One panel per size: shown PSNR (top), internal scale (bottom, solid) and
+/// rung (bottom, dashed, rung 0 at the top) against t, a line per configuration.
 fn svg(replays: &[Replay], duration: f32) -> String {
     let mut sizes: Vec<(u32, u32)> = replays.iter().map(|r| r.size).collect();
     sizes.dedup();
@@ -291,21 +297,24 @@ fn svg(replays: &[Replay], duration: f32) -> String {
         }
         let _ = writeln!(s, "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">intro time t, s</text>", x0 + pw / 2.0, ys + sh + 30.0);
         let _ = writeln!(s, "<text x=\"{0}\" y=\"{1}\" transform=\"rotate(-90 {0} {1})\" text-anchor=\"middle\">PSNR dB</text>", x0 - 34.0, y0 + ph / 2.0);
-        let _ = writeln!(s, "<text x=\"{0}\" y=\"{1}\" transform=\"rotate(-90 {0} {1})\" text-anchor=\"middle\">scale</text>", x0 - 34.0, ys + sh / 2.0);
+        let _ = writeln!(s, "<text x=\"{0}\" y=\"{1}\" transform=\"rotate(-90 {0} {1})\" text-anchor=\"middle\">scale, rung</text>", x0 - 34.0, ys + sh / 2.0);
         for (k, r) in these.iter().enumerate() {
             let c = colours[k % colours.len()];
             // Break the line between spans (gaps of more than two sample steps).
             let mut path = String::new();
             let mut scale_path = String::new();
+            let mut rung_path = String::new();
             let mut last = f32::NEG_INFINITY;
             for x_ in &r.samples {
                 let cmd = if x_.t - last > 2.0 { " M" } else { " L" };
                 last = x_.t;
                 let _ = write!(path, "{cmd}{:.1},{:.1}", x(x_.t), y(x_.psnr));
-                let _ = write!(scale_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(x_.scale));
+                let _ = write!(scale_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(x_.step.scale));
+                let _ = write!(rung_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(1.0 - x_.step.rung as f32 / RUNGS));
             }
             let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", path.trim_start());
             let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", scale_path.trim_start());
+            let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1\" stroke-dasharray=\"4 3\"/>", rung_path.trim_start());
             let (mean, _, _) = r.psnr();
             let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" fill=\"{c}\">{} ({:.1} fps, {:.1} dB)</text>", x0 + pw + 8.0, y0 + 14.0 + 28.0 * k as f64, r.name(), r.fps(), mean);
         }

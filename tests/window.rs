@@ -106,7 +106,7 @@ fn intro_ends_on_the_clock_and_reports_its_frame_rate() {
     let stderr = app.stderr();
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "one summary line: {stderr}");
-    // "N frames in S s: F fps, mean render R ms, mean scale K"
+    // "N frames in S s: F fps, mean render R ms, mean rung Q, mean scale K"
     let words: Vec<&str> = lines[0].split_whitespace().collect();
     assert_eq!((words.get(1), words.get(2), words.get(4)), (Some(&"frames"), Some(&"in"), Some(&"s:")), "{}", lines[0]);
     let frames: u64 = words[0].parse().unwrap();

@@ -1,8 +1,18 @@
-//! Dynamic resolution: the governor that picks each frame's internal scale
-//! from the measured render times of the frames before it, shared by the
-//! player and the 64 KiB build so both keep the same frame rate the same way.
-//! Only the choice of settings depends on the past; a frame itself stays a
-//! pure function of its time and those settings.
+//! The governor: picks each frame's settings (a rung of the quality ladder
+//! and an internal scale) from the measured render times of the frames
+//! before it, shared by the player and the 64 KiB build so both keep the same
+//! frame rate the same way. Only the choice of settings depends on the past;
+//! a frame itself stays a pure function of its time and those settings.
+//!
+//! The steps are one list ordered by error, least first: the rungs of
+//! [`LADDER`] at full resolution, then lower internal scales at the last
+//! rung. The order is the measured error curve (docs/performance.md, "A
+//! ladder of quality at full resolution": every rung costs less than scale
+//! 0.7 at rung 0 and has 4.6 to 25 dB more PSNR, so resolution drops last).
+//! Each step's cost starts from that curve and is learnt from the measured
+//! times around every change of step.
+
+use crate::subdivision::{Settings, LADDER};
 
 /// Steps of the automatic scale: a twentieth of the window's side.
 pub const LEVELS: u32 = 20;
@@ -11,17 +21,28 @@ pub const MIN_LEVEL: u32 = 5;
 /// Share of the frame period allowed for rendering; the rest is for scaling
 /// and presenting.
 pub const RENDER_SHARE: f32 = 0.75;
-/// A step up is taken when the next level is predicted to need at most this
-/// share of the budget; the gap to the budget is the hysteresis.
+/// A step up is taken when it is predicted to need at most this share of
+/// the budget; the gap to the budget is the hysteresis.
 const RAISE_FIT: f32 = 0.9;
 /// A step down aims at this share of the budget.
 const LOWER_FIT: f32 = 0.85;
-/// Renders measured at a level before it is lowered, unless far over budget.
+/// Renders measured at a step before it is lowered, unless far over budget.
 const LOWER_AFTER: u32 = 3;
-/// Renders measured at a level before it is raised.
+/// Renders measured at a step before it is raised, and before the cost of
+/// the step is learnt from them.
 const RAISE_AFTER: u32 = 10;
-/// Largest share of a full-resolution render that the model takes as fixed.
-const MAX_FIXED: f32 = 0.8;
+/// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
+/// the 1920x1080 column of docs/performance.md ("A ladder of quality").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.977, 0.957, 0.845, 0.773, 0.624, 0.575, 0.478, 0.427, 0.283];
+/// Share of a frame's cost that does not shrink with the scale, the prior of
+/// the scale steps: rung 0 at scale 0.7 costs 0.78 of scale 1 (the squares
+/// grow relative to the scene, so more of them split).
+const SCALE_FIXED: f32 = 0.55;
+/// Least cost of a step relative to the first: a quarter of the side still
+/// traces a sixteenth of the points, and a frame has fixed costs.
+const MIN_COST: f32 = 0.01;
+/// Most steps of any list: every rung, then every lower level.
+const MAX_STEPS: usize = LADDER.len() + (LEVELS - MIN_LEVEL) as usize;
 
 /// Internal image size for a window of `w × h` at `scale` of its side: never
 /// zero, never larger than the window.
@@ -30,64 +51,133 @@ pub fn internal_size(w: u32, h: u32, scale: f32) -> (u32, u32) {
     (side(w), side(h))
 }
 
-/// Internal resolution as a fraction of the window's side.
+/// The settings of one frame: a rung of [`LADDER`] at an internal scale.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Step {
+    pub rung: u32,
+    /// Internal resolution as a fraction of the window's side.
+    pub scale: f32,
+}
+
+impl Step {
+    /// `base` with the rung's spans and ray limits; the square size, rule and
+    /// instruction set stay the caller's (every rung is at square 8).
+    pub fn settings(&self, base: &Settings) -> Settings {
+        let q = &LADDER[self.rung as usize];
+        Settings { spans: q.spans, limits: q.limits, ..*base }
+    }
+}
+
+/// The ordered lists of steps a governor walks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Steps {
+    /// Every rung at full resolution, then lower scales at the last rung.
+    Ladder,
+    /// Rung 0 only, at every scale: resolution is the one lever.
+    Scales,
+}
+
+impl Steps {
+    /// Number of steps.
+    pub const fn len(self) -> usize {
+        let scales = (LEVELS - MIN_LEVEL) as usize;
+        match self {
+            Steps::Ladder => LADDER.len() + scales,
+            Steps::Scales => 1 + scales,
+        }
+    }
+
+    /// Step `i`, 0 (least error) ..< [`Steps::len`].
+    pub fn at(self, i: usize) -> Step {
+        debug_assert!(i < self.len());
+        let (rung, lowered) = match self {
+            Steps::Ladder if i < LADDER.len() => (i, 0),
+            Steps::Ladder => (LADDER.len() - 1, i + 1 - LADDER.len()),
+            Steps::Scales => (0, i),
+        };
+        Step { rung: rung as u32, scale: (LEVELS - lowered as u32) as f32 / LEVELS as f32 }
+    }
+
+    /// The cost of step `i` before anything is measured, relative to rung 0
+    /// at full resolution.
+    fn prior(self, i: usize) -> f32 {
+        let step = self.at(i);
+        let s2 = step.scale * step.scale;
+        RUNG_COST[step.rung as usize] * (SCALE_FIXED + (1.0 - SCALE_FIXED) * s2)
+    }
+}
+
+/// How a frame's settings are chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Governor {
+    /// Rung 0 at a scale that never moves.
     Fixed(f32),
-    /// `level / LEVELS`, steered by the smoothed render time.
+    /// A step of a list, steered by the smoothed render time.
     Auto(Auto),
 }
 
-/// Render time is modelled as `k (fixed + (1 - fixed) s²)` at scale `s`: part
-/// of a frame costs the same at any size (setup, text, edges growing with the
-/// side rather than the area). `k` follows the current measurement; `fixed`
-/// is learnt from the times at the two levels around each change.
+/// Render time is modelled as `k cost[step]`: `k` follows the current
+/// measurement (the shot's own load), `cost` is relative and learnt at each
+/// change of step from the times on both sides of it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Auto {
+    steps: Steps,
     /// Render time allowed per frame, seconds.
     budget: f32,
-    level: u32,
-    /// Render time at this level, seconds: smoothed quickly (to go down
+    at: usize,
+    /// Render time at this step, seconds: smoothed quickly (to go down
     /// fast), slowly (to go up and to learn from), and the sum over
     /// `samples` renders.
     smoothed: f32,
     slow: f32,
     sum: f32,
     samples: u32,
-    fixed: f32,
-    /// The level left last and its slowly smoothed time, until `fixed` learns
-    /// from it.
-    left: Option<(u32, f32)>,
+    /// Cost of each step relative to the first, non-increasing along the list.
+    cost: [f32; MAX_STEPS],
+    /// The step left last and its slowly smoothed time, until the cost
+    /// learns from it.
+    left: Option<(usize, f32)>,
 }
 
 impl Auto {
-    fn model(&self, level: u32) -> f32 {
-        let s = level as f32 / LEVELS as f32;
-        self.fixed + (1.0 - self.fixed) * s * s
+    fn new(steps: Steps, budget: f32) -> Auto {
+        let mut cost = [0.0; MAX_STEPS];
+        for (i, c) in cost.iter_mut().enumerate().take(steps.len()) {
+            *c = steps.prior(i);
+        }
+        Auto { steps, budget, at: 0, smoothed: 0.0, slow: 0.0, sum: 0.0, samples: 0, cost, left: None }
     }
 
-    /// Render time expected at `level` from `time` measured at this one.
-    fn predict(&self, time: f32, level: u32) -> f32 {
-        time * self.model(level) / self.model(self.level)
+    /// Render time expected at step `i` from `time` measured at this one.
+    fn predict(&self, time: f32, i: usize) -> f32 {
+        time * self.cost[i] / self.cost[self.at]
     }
 
-    /// Learns `fixed` from times `c0` at level `l0` and `c1` at `l1`.
-    fn learn(&mut self, (l0, c0): (u32, f32), (l1, c1): (u32, f32)) {
-        let square = |l: u32| {
-            let s = l as f32 / LEVELS as f32;
-            s * s
-        };
-        let (a, b) = (square(l0), square(l1));
-        // c0 / c1 = (f + (1 - f) a) / (f + (1 - f) b), solved for f.
-        let r = c0 / c1;
-        let den = 1.0 - a - r + r * b;
-        if c1 > 0.0 && libm::fabsf(den) > 1e-6 {
-            let f = ((r * b - a) / den).clamp(0.0, MAX_FIXED);
-            self.fixed += 0.25 * (f - self.fixed);
+    /// Learns from `time_left` at step `left` and `time` at this step: this
+    /// step's cost relative to `left`'s moves half way (in ratio) towards what
+    /// was measured, the steps between part of the way, those beyond all of
+    /// it; the list stays non-increasing.
+    fn learn(&mut self, (left, time_left): (usize, f32), time: f32) {
+        if time_left <= 0.0 || time <= 0.0 {
+            return;
+        }
+        let predicted = self.cost[self.at] / self.cost[left];
+        let g = libm::sqrtf(time / time_left / predicted).clamp(0.5, 2.0);
+        let (n, span) = (self.steps.len(), self.at.abs_diff(left) as f32);
+        for (j, c) in self.cost[..n].iter_mut().enumerate() {
+            // How far `j` is from `left` towards this step, 0 to 1.
+            let part = if (j > left) == (self.at > left) && j != left { (j.abs_diff(left) as f32 / span).min(1.0) } else { 0.0 };
+            *c *= 1.0 + (g - 1.0) * part;
+        }
+        // Relative to the first step, which costs 1.
+        let first = self.cost[0];
+        self.cost[0] = 1.0;
+        for i in 1..n {
+            self.cost[i] = (self.cost[i] / first).clamp(MIN_COST, self.cost[i - 1]);
         }
     }
 
-    fn observe(mut self, seconds: f32) -> Auto {
+    fn observe(&mut self, seconds: f32) {
         let first = self.samples == 0;
         self.smoothed = if first { seconds } else { self.smoothed + 0.25 * (seconds - self.smoothed) };
         self.slow = if first { seconds } else { self.slow + 0.1 * (seconds - self.slow) };
@@ -96,34 +186,32 @@ impl Auto {
         if self.samples == RAISE_AFTER
             && let Some(left) = self.left.take()
         {
-            self.learn(left, (self.level, self.sum / self.samples as f32));
+            self.learn(left, self.sum / self.samples as f32);
         }
-        let budget = self.budget;
-        let next = if self.smoothed > budget && self.level > MIN_LEVEL && (self.samples >= LOWER_AFTER || self.smoothed > 2.0 * budget) {
-            (MIN_LEVEL..self.level).rev().find(|&l| self.predict(self.smoothed, l) <= LOWER_FIT * budget).unwrap_or(MIN_LEVEL)
-        } else if let Some(up) = (self.samples >= RAISE_AFTER)
-            .then(|| (self.level + 1..=LEVELS).rev().find(|&l| self.predict(self.slow, l) <= RAISE_FIT * budget))
-            .flatten()
-        {
+        let (budget, last) = (self.budget, self.steps.len() - 1);
+        let next = if self.smoothed > budget && self.at < last && (self.samples >= LOWER_AFTER || self.smoothed > 2.0 * budget) {
+            // Down to the least error predicted to fit, or the last step.
+            (self.at + 1..=last).find(|&i| self.predict(self.smoothed, i) <= LOWER_FIT * budget).unwrap_or(last)
+        } else if let Some(up) = (self.samples >= RAISE_AFTER).then(|| (0..self.at).find(|&i| self.predict(self.slow, i) <= RAISE_FIT * budget)).flatten() {
             // Up on the slow average (a lucky run of fast frames is no
-            // reason), straight to the highest level predicted to fit.
+            // reason), straight to the least error predicted to fit.
             up
         } else {
-            return self;
+            return;
         };
-        Auto { level: next, left: Some((self.level, self.slow)), ..Auto::at(budget, LEVELS, self.fixed) }
-    }
-
-    /// A fresh start at `level`.
-    fn at(budget: f32, level: u32, fixed: f32) -> Auto {
-        Auto { budget, level, smoothed: 0.0, slow: 0.0, sum: 0.0, samples: 0, fixed, left: None }
+        *self = Auto { at: next, smoothed: 0.0, slow: 0.0, sum: 0.0, samples: 0, left: Some((self.at, self.slow)), ..*self };
     }
 }
 
 impl Governor {
-    /// The automatic scale for a display refreshed `rate` times a second.
+    /// The ladder of steps for a display refreshed `rate` times a second.
     pub fn auto(rate: f32) -> Governor {
-        Governor::Auto(Auto::at(RENDER_SHARE / rate, LEVELS, 0.0))
+        Governor::walking(Steps::Ladder, rate)
+    }
+
+    /// The list `steps` for a display refreshed `rate` times a second.
+    pub fn walking(steps: Steps, rate: f32) -> Governor {
+        Governor::Auto(Auto::new(steps, RENDER_SHARE / rate))
     }
 
     /// A scale that never moves, clamped to 0..=1.
@@ -131,18 +219,23 @@ impl Governor {
         Governor::Fixed(scale.clamp(0.0, 1.0))
     }
 
-    /// The scale of the next frame, a fraction of the window's side.
-    pub fn scale(&self) -> f32 {
+    /// The settings of the next frame.
+    pub fn step(&self) -> Step {
         match self {
-            Governor::Fixed(s) => *s,
-            Governor::Auto(a) => a.level as f32 / LEVELS as f32,
+            Governor::Fixed(s) => Step { rung: 0, scale: *s },
+            Governor::Auto(a) => a.steps.at(a.at),
         }
     }
 
-    /// Takes the render time of a frame at the current scale, in seconds.
+    /// The scale of the next frame, a fraction of the window's side.
+    pub fn scale(&self) -> f32 {
+        self.step().scale
+    }
+
+    /// Takes the render time of a frame at the current step, in seconds.
     pub fn observe(&mut self, seconds: f32) {
         if let Governor::Auto(a) = self {
-            *a = a.observe(seconds);
+            a.observe(seconds);
         }
     }
 }
@@ -154,114 +247,239 @@ mod tests {
     const RATE: f32 = 60.0;
     const BUDGET: f32 = RENDER_SHARE / RATE;
 
-    /// Feeds `frames` renders whose time follows `cost(scale)`; the scales seen.
-    fn steer(governor: &mut Governor, frames: usize, mut cost: impl FnMut(f32) -> f32) -> Vec<f32> {
+    /// Feeds `frames` renders whose time follows `cost(step)`; the steps seen.
+    fn steer(governor: &mut Governor, frames: usize, mut cost: impl FnMut(Step) -> f32) -> Vec<Step> {
         (0..frames)
             .map(|_| {
-                let s = governor.scale();
+                let s = governor.step();
                 governor.observe(cost(s));
                 s
             })
             .collect()
     }
 
-    /// Number of scale changes in `seen`.
-    fn changes(seen: &[f32]) -> usize {
+    fn scales() -> Governor {
+        Governor::walking(Steps::Scales, RATE)
+    }
+
+    /// Number of step changes in `seen`.
+    fn changes(seen: &[Step]) -> usize {
         seen.windows(2).filter(|w| w[0] != w[1]).count()
+    }
+
+    /// The position of `step` in `steps`, if it is one of them.
+    fn index(steps: Steps, step: Step) -> Option<usize> {
+        (0..steps.len()).find(|&i| steps.at(i) == step)
+    }
+
+    /// A seeded generator of numbers in 0..1.
+    fn uniform(mut seed: u32) -> impl FnMut() -> f32 {
+        move || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        }
+    }
+
+    #[test]
+    fn the_lists_go_from_least_error_to_cheapest() {
+        let ladder: Vec<Step> = (0..Steps::Ladder.len()).map(|i| Steps::Ladder.at(i)).collect();
+        assert_eq!(ladder.len(), MAX_STEPS);
+        // Every rung at full resolution first, then the scales at the last rung.
+        for (i, s) in ladder.iter().enumerate().take(LADDER.len()) {
+            assert_eq!(*s, Step { rung: i as u32, scale: 1.0 });
+        }
+        for s in &ladder[LADDER.len()..] {
+            assert_eq!(s.rung as usize, LADDER.len() - 1);
+        }
+        assert_eq!(ladder.last().unwrap().scale, MIN_LEVEL as f32 / LEVELS as f32);
+        let only: Vec<Step> = (0..Steps::Scales.len()).map(|i| Steps::Scales.at(i)).collect();
+        assert!(only.iter().all(|s| s.rung == 0));
+        assert_eq!((only[0].scale, only.last().unwrap().scale), (1.0, 0.25));
+        for steps in [Steps::Ladder, Steps::Scales] {
+            for i in 1..steps.len() {
+                assert!(steps.prior(i) < steps.prior(i - 1), "{steps:?}: step {i} is not cheaper than {}", i - 1);
+                assert!(steps.at(i).scale <= steps.at(i - 1).scale);
+            }
+        }
+        // A rung's settings are the ladder's spans and limits on the caller's.
+        let base = Settings { square: 4, ..Settings::default() };
+        let s = Step { rung: 7, scale: 1.0 }.settings(&base);
+        assert_eq!((s.square, s.spans, s.limits), (4, LADDER[7].spans, LADDER[7].limits));
+        assert_eq!(Step { rung: 0, scale: 0.5 }.settings(&base), base);
     }
 
     #[test]
     fn auto_scale_settles_within_budget_and_stays() {
         // Time in proportion to the pixels, full resolution three budgets:
         // about half the side fits.
-        let cost = |s: f32| 3.0 * BUDGET * s * s;
-        let mut g = Governor::auto(RATE);
+        let cost = |s: Step| 3.0 * BUDGET * s.scale * s.scale;
+        let mut g = scales();
         let seen = steer(&mut g, 3000, cost);
         let settled = &seen[1000..];
         assert_eq!(changes(settled), 0, "the scale keeps moving: {:?}", &settled[..20]);
         let s = settled[0];
-        assert!(cost(s) <= BUDGET, "settled at {s}, over budget: {} > {BUDGET}", cost(s));
-        assert!(cost(s + 1.0 / LEVELS as f32) > RAISE_FIT * BUDGET, "settled at {s}, needlessly low");
+        assert!(cost(s) <= BUDGET, "settled at {s:?}, over budget: {} > {BUDGET}", cost(s));
+        let up = Step { scale: s.scale + 1.0 / LEVELS as f32, ..s };
+        assert!(cost(up) > RAISE_FIT * BUDGET, "settled at {s:?}, needlessly low");
     }
 
     #[test]
     fn the_budget_follows_the_refresh_rate() {
         // The same load on a 30 Hz display has twice the time: a higher scale.
-        let cost = |s: f32| 3.0 * BUDGET * s * s;
-        let (mut at60, mut at30) = (Governor::auto(60.0), Governor::auto(30.0));
+        let cost = |s: Step| 3.0 * BUDGET * s.scale * s.scale;
+        let (mut at60, mut at30) = (Governor::walking(Steps::Scales, 60.0), Governor::walking(Steps::Scales, 30.0));
         steer(&mut at60, 2000, cost);
         steer(&mut at30, 2000, cost);
         assert!(at30.scale() > at60.scale() + 0.15, "30 Hz {} vs 60 Hz {}", at30.scale(), at60.scale());
-        assert!(cost(at30.scale()) <= 2.0 * BUDGET);
+        assert!(cost(at30.step()) <= 2.0 * BUDGET);
     }
 
     #[test]
     fn fixed_costs_do_not_drive_the_scale_to_the_floor() {
         // Half the budget is spent whatever the size: the side that fits is
         // about 0.45, well above the floor that a pure pixel model would pick.
-        let cost = |s: f32| BUDGET * (0.55 + 1.9 * s * s);
-        let mut g = Governor::auto(RATE);
+        let cost = |s: Step| BUDGET * (0.55 + 1.9 * s.scale * s.scale);
+        let mut g = scales();
         let seen = steer(&mut g, 3000, cost);
         let settled = &seen[1000..];
         let mean = settled.iter().map(|&s| cost(s)).sum::<f32>() / settled.len() as f32;
         assert!(mean <= BUDGET, "mean render {mean} over budget {BUDGET}");
-        let lowest = settled.iter().copied().fold(1.0, f32::min);
+        let lowest = settled.iter().map(|s| s.scale).fold(1.0, f32::min);
         assert!(lowest >= 0.35, "sank to {lowest}");
         assert!(changes(settled) <= 4, "oscillates: {} changes in {} frames", changes(settled), settled.len());
     }
 
     #[test]
     fn noisy_render_times_do_not_make_it_oscillate() {
-        // Render times jitter by up to ±15 % around a cost that fits at 0.5.
-        let mut seed = 12345u32;
-        let mut jitter = move || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            1.0 + 0.3 * ((seed >> 8) as f32 / (1u32 << 24) as f32 - 0.5)
-        };
-        let mut g = Governor::auto(RATE);
-        let seen = steer(&mut g, 6000, |s| 3.2 * BUDGET * s * s * jitter());
-        let settled = &seen[1000..];
-        assert!(changes(settled) <= 4, "{} changes in {} frames", changes(settled), settled.len());
-        let low = settled.iter().copied().fold(1.0, f32::min);
-        assert!(low >= 0.45, "noise pushed the scale down to {low}");
+        // Render times jitter by up to ±15 % around a cost that fits at 0.5
+        // (scales) or around rung 6 (the ladder).
+        let on_scales: fn(Step) -> f32 = |s| 3.2 * s.scale * s.scale;
+        let on_ladder: fn(Step) -> f32 = |s| 1.6 * RUNG_COST[s.rung as usize] * s.scale * s.scale;
+        for (mut g, base, floor) in [(scales(), on_scales, 0.45), (Governor::auto(RATE), on_ladder, 1.0)] {
+            let mut jitter = uniform(12345);
+            let seen = steer(&mut g, 6000, |s| BUDGET * base(s) * (1.0 + 0.3 * (jitter() - 0.5)));
+            let settled = &seen[1000..];
+            assert!(changes(settled) <= 4, "{} changes in {} frames", changes(settled), settled.len());
+            let low = settled.iter().map(|s| s.scale).fold(1.0, f32::min);
+            assert!(low >= floor, "noise pushed the scale down to {low}");
+        }
     }
 
     #[test]
     fn auto_scale_follows_the_load_both_ways() {
-        let mut g = Governor::auto(RATE);
-        steer(&mut g, 200, |s| 4.0 * BUDGET * s * s);
+        let mut g = scales();
+        steer(&mut g, 200, |s| 4.0 * BUDGET * s.scale * s.scale);
         let low = g.scale();
         assert!(low <= 0.5, "heavy load, scale {low}");
-        steer(&mut g, 3000, |s| 0.2 * BUDGET * s * s);
+        steer(&mut g, 3000, |s| 0.2 * BUDGET * s.scale * s.scale);
         assert_eq!(g.scale(), 1.0, "light load goes back to full resolution");
         // Hopeless load: the floor, never below.
         steer(&mut g, 200, |_| 10.0 * BUDGET);
         assert_eq!(g.scale(), MIN_LEVEL as f32 / LEVELS as f32);
         // From the floor, a load with a large fixed part: it climbs to what fits.
-        let cost = |s: f32| BUDGET * (0.55 + 1.9 * s * s);
+        let cost = |s: Step| BUDGET * (0.55 + 1.9 * s.scale * s.scale);
         steer(&mut g, 3000, cost);
-        assert!(g.scale() >= 0.35 && cost(g.scale()) <= BUDGET, "stuck at {}", g.scale());
+        assert!(g.scale() >= 0.35 && cost(g.step()) <= BUDGET, "stuck at {}", g.scale());
     }
 
     #[test]
     fn a_lighter_load_is_followed_within_a_second() {
         // A heavy shot, then a light one: full resolution again within 60
         // frames (a second at 60 Hz), not a level every few frames.
-        let mut g = Governor::auto(RATE);
-        steer(&mut g, 300, |s| BUDGET * (0.2 + 4.0 * s * s));
+        let mut g = scales();
+        steer(&mut g, 300, |s| BUDGET * (0.2 + 4.0 * s.scale * s.scale));
         assert!(g.scale() <= 0.5, "heavy load, scale {}", g.scale());
-        let seen = steer(&mut g, 60, |s| BUDGET * (0.1 + 0.5 * s * s));
-        assert_eq!(seen.last(), Some(&1.0), "climbed only to {:?}", seen.last());
+        let seen = steer(&mut g, 60, |s| BUDGET * (0.1 + 0.5 * s.scale * s.scale));
+        assert_eq!(seen.last().map(|s| s.scale), Some(1.0), "climbed only to {:?}", seen.last());
         assert!(changes(&seen) <= 3, "{} steps: {seen:?}", changes(&seen));
+        // The ladder too: from the floor back to rung 0 at full resolution.
+        let mut g = Governor::auto(RATE);
+        steer(&mut g, 300, |s| BUDGET * 6.0 * RUNG_COST[s.rung as usize] * (0.3 + 0.7 * s.scale * s.scale));
+        assert!(g.scale() < 1.0, "heavy load, {:?}", g.step());
+        let seen = steer(&mut g, 60, |s| BUDGET * 0.5 * RUNG_COST[s.rung as usize] * s.scale * s.scale);
+        assert_eq!(seen.last(), Some(&Step { rung: 0, scale: 1.0 }), "{seen:?}");
+        assert!(changes(&seen) <= 3, "{} steps: {seen:?}", changes(&seen));
+    }
+
+    /// A modelled machine: the ladder's rungs cost `rungs[r]` of rung 0 and
+    /// a scale `s` costs `fixed + (1 - fixed) s²` of full resolution.
+    fn machine(load: f32, rungs: [f32; LADDER.len()], fixed: f32) -> impl Fn(Step) -> f32 {
+        move |s: Step| load * BUDGET * rungs[s.rung as usize] * (fixed + (1.0 - fixed) * s.scale * s.scale)
+    }
+
+    #[test]
+    fn the_ladder_is_walked_at_full_resolution_before_the_scale_drops() {
+        // Rung 0 needs 1.6 budgets: a rung at full resolution fits (rung 5
+        // is about 1.0, rung 6 0.92, rung 7 0.76), no scale below 1 is needed.
+        let cost = machine(1.6, RUNG_COST, 0.5);
+        let mut g = Governor::auto(RATE);
+        let seen = steer(&mut g, 2000, &cost);
+        let settled = &seen[500..];
+        assert_eq!(changes(settled), 0, "{:?}", &settled[..20]);
+        let s = settled[0];
+        assert_eq!(s.scale, 1.0, "lowered the resolution at {s:?}");
+        assert!(cost(s) <= BUDGET && s.rung > 0, "{s:?} costs {}", cost(s));
+        // Four budgets: every rung is too slow, so the scale drops, at the last rung.
+        let cost = machine(4.0, RUNG_COST, 0.5);
+        let s = *steer(&mut g, 2000, &cost).last().unwrap();
+        assert!(s.scale < 1.0 && s.rung as usize == LADDER.len() - 1 && cost(s) <= BUDGET, "{s:?} costs {}", cost(s));
+    }
+
+    #[test]
+    fn steady_loads_settle_on_one_step_that_fits_whatever_the_true_costs() {
+        // Seeded machines whose rungs cost 0.7 to 1.4 times the measured
+        // curve (not even in order) and whose scales have a fixed share of 0.2
+        // to 0.8, under loads from a tenth of the budget to fifty budgets.
+        let mut random = uniform(2026);
+        for case in 0..400 {
+            let mut rungs = RUNG_COST;
+            for r in &mut rungs[1..] {
+                *r *= 0.7 + 0.7 * random();
+            }
+            let fixed = 0.2 + 0.6 * random();
+            let load = libm::powf(10.0, -1.0 + 2.7 * random());
+            let cost = machine(load, rungs, fixed);
+            let mut g = Governor::auto(RATE);
+            let seen = steer(&mut g, 3000, &cost);
+            let settled = &seen[2000..];
+            let s = settled[0];
+            let i = index(Steps::Ladder, s).expect("a step of the list");
+            assert_eq!(changes(settled), 0, "case {case}: load {load}, fixed {fixed}, rungs {rungs:?}: {:?}", &settled[..30]);
+            assert!(cost(s) <= BUDGET || i == Steps::Ladder.len() - 1, "case {case}: settled over budget at {s:?}: {}", cost(s) / BUDGET);
+            // Not needlessly low: no step before it costs less than 0.6 of the budget.
+            let roomy = (0..i).find(|&j| cost(Steps::Ladder.at(j)) <= 0.6 * BUDGET);
+            assert_eq!(roomy, None, "case {case}: load {load}: settled at {s:?} though step {roomy:?} has room");
+        }
+    }
+
+    #[test]
+    fn every_step_taken_is_in_the_list() {
+        // Loads that jump at random by four orders of magnitude.
+        for (steps, seed) in [(Steps::Ladder, 7), (Steps::Scales, 8)] {
+            let mut random = uniform(seed);
+            let mut g = Governor::walking(steps, RATE);
+            let mut load = 1.0;
+            let seen = steer(&mut g, 20_000, |s| {
+                if random() < 0.01 {
+                    load = libm::powf(10.0, -2.0 + 4.0 * random());
+                }
+                load * BUDGET * RUNG_COST[s.rung as usize] * s.scale
+            });
+            for s in &seen {
+                assert!(index(steps, *s).is_some(), "{s:?} is not a step of {steps:?}");
+            }
+            // Both ends are reached.
+            assert!(seen.contains(&steps.at(0)) && seen.contains(&steps.at(steps.len() - 1)));
+        }
     }
 
     #[test]
     fn fixed_scale_never_moves() {
         let mut g = Governor::fixed(0.7);
         let seen = steer(&mut g, 100, |_| 10.0 * BUDGET);
-        assert!(seen.iter().all(|&s| s == 0.7));
+        assert!(seen.iter().all(|&s| s == Step { rung: 0, scale: 0.7 }));
         let mut g = Governor::fixed(1.0);
-        assert!(steer(&mut g, 100, |_| 10.0 * BUDGET).iter().all(|&s| s == 1.0));
+        assert!(steer(&mut g, 100, |_| 10.0 * BUDGET).iter().all(|&s| s.scale == 1.0));
     }
 
     #[test]

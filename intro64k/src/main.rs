@@ -111,9 +111,10 @@ fn write_frame(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings
 
 /// Plays in a window from `start` on the clock until the end, or shows the
 /// moment `hold` (rendered again when the size changes) until the user quits.
-/// As in the player, the governor lowers the internal resolution when frames
-/// are too slow for the window, and frames are paced at the most [`RATE`] a
-/// second; a held frame is at full resolution.
+/// As in the player, the governor walks the quality ladder, then lowers the
+/// internal resolution, when frames are too slow for the window, and frames
+/// are paced at the most [`RATE`] a second; a held frame is at rung 0 and
+/// full resolution.
 fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start: f32, hold: Option<f32>) -> ! {
     let mut window = x11::Window::open(WIDTH, HEIGHT).unwrap_or_else(|m| sys::fail(1, &m));
     let end = timeline.duration();
@@ -160,7 +161,8 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         }
         let (width, height) = window.size();
         let (width, height) = (width.min(MAX_SIDE), height.min(MAX_SIDE));
-        let (iw, ih) = internal_size(width, height, governor.scale());
+        let step = governor.step();
+        let (iw, ih) = internal_size(width, height, step.scale);
         let len = (iw * ih) as usize;
         if inner.len() < len {
             inner = Mem::new(len, || 0u32).unwrap_or_else(|| sys::out_of_memory());
@@ -169,7 +171,7 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         // At full resolution the frame goes straight to the window.
         let full = (iw, ih) == (width, height);
         let target = if full { &mut *pixels } else { &mut inner[..len] };
-        render(timeline, pool, settings, t, iw, ih, target);
+        render(timeline, pool, &step.settings(settings), t, iw, ih, target);
         governor.observe((sys::now() - began) as f32);
         if !full {
             pool.upscale(&inner[..len], iw, ih, pixels, width, height);
