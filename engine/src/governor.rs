@@ -6,9 +6,10 @@
 //!
 //! The steps are one list ordered by error, least first: the rungs of
 //! [`LADDER`] at full resolution, then lower internal scales at the last
-//! rung. The order is the measured error curve (docs/performance.md, "A
-//! ladder of quality at full resolution": every rung costs less than scale
-//! 0.7 at rung 0 and has 4.6 to 25 dB more PSNR, so resolution drops last).
+//! useful rung. The order is the measured error curve (docs/performance.md,
+//! "A ladder of quality at full resolution": rungs 4 to 9 cost less than
+//! scale 0.7 at rung 0 and have 1 to 16 dB more PSNR mean, so resolution
+//! drops last, and only below 0.7, where it saves time at the last rung).
 //! Each step's cost starts from that curve and is learnt from the measured
 //! times around every change of step.
 
@@ -35,14 +36,26 @@ const RAISE_AFTER: u32 = 10;
 /// the 1920x1080 column of docs/performance.md ("A ladder of quality").
 const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.977, 0.957, 0.845, 0.773, 0.624, 0.575, 0.478, 0.427, 0.283];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
-/// the scale steps: rung 0 at scale 0.7 costs 0.78 of scale 1 (the squares
-/// grow relative to the scene, so more of them split).
+/// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
+/// (the squares grow relative to the scene, so more of them split).
 const SCALE_FIXED: f32 = 0.55;
+/// Highest scale of the ladder below 1, in levels. At the last rung, scale
+/// 0.7 costs 0.99 of full resolution for 4.4 dB less, scale 0.5 0.71 for 6 dB
+/// less (docs/performance.md, "The ladder governor"): scales above 0.6 buy
+/// nothing there.
+const LADDER_TOP_LEVEL: u32 = 12;
+/// Cost of the last rung at scale `s` relative to full resolution, `a + b s²`
+/// through the two points measured at 0.7 and 0.5 (the up-scale's cost per
+/// window pixel is the `a` that does not shrink).
+const LADDER_SCALE_COST: (f32, f32) = (0.418, 1.167);
 /// Least cost of a step relative to the first: a quarter of the side still
 /// traces a sixteenth of the points, and a frame has fixed costs.
 const MIN_COST: f32 = 0.01;
-/// Most steps of any list: every rung, then every lower level.
-const MAX_STEPS: usize = LADDER.len() + (LEVELS - MIN_LEVEL) as usize;
+/// Most steps of any list.
+const MAX_STEPS: usize = {
+    let (ladder, scales) = (Steps::Ladder.len(), Steps::Scales.len());
+    if ladder > scales { ladder } else { scales }
+};
 
 /// Internal image size for a window of `w × h` at `scale` of its side: never
 /// zero, never larger than the window.
@@ -71,7 +84,7 @@ impl Step {
 /// The ordered lists of steps a governor walks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Steps {
-    /// Every rung at full resolution, then lower scales at the last rung.
+    /// Every rung at full resolution, then scales from 0.6 down at the last rung.
     Ladder,
     /// Rung 0 only, at every scale: resolution is the one lever.
     Scales,
@@ -80,22 +93,21 @@ pub enum Steps {
 impl Steps {
     /// Number of steps.
     pub const fn len(self) -> usize {
-        let scales = (LEVELS - MIN_LEVEL) as usize;
         match self {
-            Steps::Ladder => LADDER.len() + scales,
-            Steps::Scales => 1 + scales,
+            Steps::Ladder => LADDER.len() + (LADDER_TOP_LEVEL - MIN_LEVEL + 1) as usize,
+            Steps::Scales => (LEVELS - MIN_LEVEL + 1) as usize,
         }
     }
 
     /// Step `i`, 0 (least error) ..< [`Steps::len`].
     pub fn at(self, i: usize) -> Step {
         debug_assert!(i < self.len());
-        let (rung, lowered) = match self {
-            Steps::Ladder if i < LADDER.len() => (i, 0),
-            Steps::Ladder => (LADDER.len() - 1, i + 1 - LADDER.len()),
-            Steps::Scales => (0, i),
+        let (rung, level) = match self {
+            Steps::Ladder if i < LADDER.len() => (i, LEVELS),
+            Steps::Ladder => (LADDER.len() - 1, LADDER_TOP_LEVEL - (i - LADDER.len()) as u32),
+            Steps::Scales => (0, LEVELS - i as u32),
         };
-        Step { rung: rung as u32, scale: (LEVELS - lowered as u32) as f32 / LEVELS as f32 }
+        Step { rung: rung as u32, scale: level as f32 / LEVELS as f32 }
     }
 
     /// The cost of step `i` before anything is measured, relative to rung 0
@@ -103,7 +115,13 @@ impl Steps {
     fn prior(self, i: usize) -> f32 {
         let step = self.at(i);
         let s2 = step.scale * step.scale;
-        RUNG_COST[step.rung as usize] * (SCALE_FIXED + (1.0 - SCALE_FIXED) * s2)
+        let (a, b) = LADDER_SCALE_COST;
+        RUNG_COST[step.rung as usize]
+            * match self {
+                _ if step.scale == 1.0 => 1.0,
+                Steps::Ladder => a + b * s2,
+                Steps::Scales => SCALE_FIXED + (1.0 - SCALE_FIXED) * s2,
+            }
     }
 }
 
@@ -283,7 +301,7 @@ mod tests {
     #[test]
     fn the_lists_go_from_least_error_to_cheapest() {
         let ladder: Vec<Step> = (0..Steps::Ladder.len()).map(|i| Steps::Ladder.at(i)).collect();
-        assert_eq!(ladder.len(), MAX_STEPS);
+        assert_eq!(MAX_STEPS, ladder.len().max(Steps::Scales.len()));
         // Every rung at full resolution first, then the scales at the last rung.
         for (i, s) in ladder.iter().enumerate().take(LADDER.len()) {
             assert_eq!(*s, Step { rung: i as u32, scale: 1.0 });
@@ -291,6 +309,7 @@ mod tests {
         for s in &ladder[LADDER.len()..] {
             assert_eq!(s.rung as usize, LADDER.len() - 1);
         }
+        assert_eq!(ladder[LADDER.len()].scale, 0.6);
         assert_eq!(ladder.last().unwrap().scale, MIN_LEVEL as f32 / LEVELS as f32);
         let only: Vec<Step> = (0..Steps::Scales.len()).map(|i| Steps::Scales.at(i)).collect();
         assert!(only.iter().all(|s| s.rung == 0));
