@@ -5,11 +5,12 @@
 //! a frame itself stays a pure function of its time and those settings.
 //!
 //! The steps are one list ordered by error, least first: the rungs of
-//! [`LADDER`] at full resolution, then lower internal scales at the last
-//! useful rung. The order is the measured error curve (docs/performance.md,
-//! "A ladder of quality at full resolution": rungs 4 to 9 cost less than
-//! scale 0.7 at rung 0 and have 1 to 16 dB more PSNR mean, so resolution
-//! drops last, and only below 0.7, where it saves time at the last rung).
+//! [`LADDER`] at full resolution, then lower internal scales at the rung
+//! that loses least there. The order is the measured error curve
+//! (docs/performance.md, "A ladder of quality at full resolution": rungs 4
+//! to 9 cost less than scale 0.7 at rung 0 and have 1 to 16 dB more PSNR
+//! mean, so resolution drops last, and only to 0.5 and below, where it saves
+//! time; "The ladder governor").
 //! Each step's cost starts from that curve and is learnt from the measured
 //! times around every change of step.
 
@@ -39,15 +40,18 @@ const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.977, 0.957, 0.845, 0.773, 0.624, 
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
 const SCALE_FIXED: f32 = 0.55;
-/// Highest scale of the ladder below 1, in levels. At the last rung, scale
-/// 0.7 costs 0.99 of full resolution for 4.4 dB less, scale 0.5 0.71 for 6 dB
-/// less (docs/performance.md, "The ladder governor"): scales above 0.6 buy
-/// nothing there.
-const LADDER_TOP_LEVEL: u32 = 12;
-/// Cost of the last rung at scale `s` relative to full resolution, `a + b s²`
-/// through the two points measured at 0.7 and 0.5 (the up-scale's cost per
-/// window pixel is the `a` that does not shrink).
-const LADDER_SCALE_COST: (f32, f32) = (0.418, 1.167);
+/// The rung the ladder lowers the scale at: below 1, rung 8 has the least
+/// error for its cost (at 0.2 of rung 0's time, rung 8 at scale 0.35 has
+/// 26.2 / 24.2 dB mean / worst, rung 9 at 0.5 26.1 / 22.9, rung 0 at 0.25
+/// 25.9 / 23.2; docs/performance.md, "The ladder governor").
+const SCALED_RUNG: u32 = 8;
+/// Highest scale of the ladder below 1, in levels: rung 8 at 0.7 costs as
+/// much as at full resolution (1.03), at 0.5 0.66 of it.
+const LADDER_TOP_LEVEL: u32 = 10;
+/// Cost of [`SCALED_RUNG`] at scale `s` relative to full resolution,
+/// `a + b s²` fitted to the points measured at 0.5, 0.35 and 0.25 (the
+/// up-scale's cost per window pixel is most of the `a` that does not shrink).
+const LADDER_SCALE_COST: (f32, f32) = (0.26, 1.6);
 /// Least cost of a step relative to the first: a quarter of the side still
 /// traces a sixteenth of the points, and a frame has fixed costs.
 const MIN_COST: f32 = 0.01;
@@ -84,7 +88,7 @@ impl Step {
 /// The ordered lists of steps a governor walks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Steps {
-    /// Every rung at full resolution, then scales from 0.6 down at the last rung.
+    /// Every rung at full resolution, then scales from 0.5 down at rung 8.
     Ladder,
     /// Rung 0 only, at every scale: resolution is the one lever.
     Scales,
@@ -104,7 +108,7 @@ impl Steps {
         debug_assert!(i < self.len());
         let (rung, level) = match self {
             Steps::Ladder if i < LADDER.len() => (i, LEVELS),
-            Steps::Ladder => (LADDER.len() - 1, LADDER_TOP_LEVEL - (i - LADDER.len()) as u32),
+            Steps::Ladder => (SCALED_RUNG as usize, LADDER_TOP_LEVEL - (i - LADDER.len()) as u32),
             Steps::Scales => (0, LEVELS - i as u32),
         };
         Step { rung: rung as u32, scale: level as f32 / LEVELS as f32 }
@@ -307,9 +311,9 @@ mod tests {
             assert_eq!(*s, Step { rung: i as u32, scale: 1.0 });
         }
         for s in &ladder[LADDER.len()..] {
-            assert_eq!(s.rung as usize, LADDER.len() - 1);
+            assert_eq!(s.rung, SCALED_RUNG);
         }
-        assert_eq!(ladder[LADDER.len()].scale, 0.6);
+        assert_eq!(ladder[LADDER.len()].scale, 0.5);
         assert_eq!(ladder.last().unwrap().scale, MIN_LEVEL as f32 / LEVELS as f32);
         let only: Vec<Step> = (0..Steps::Scales.len()).map(|i| Steps::Scales.at(i)).collect();
         assert!(only.iter().all(|s| s.rung == 0));
@@ -438,10 +442,10 @@ mod tests {
         let s = settled[0];
         assert_eq!(s.scale, 1.0, "lowered the resolution at {s:?}");
         assert!(cost(s) <= BUDGET && s.rung > 0, "{s:?} costs {}", cost(s));
-        // Four budgets: every rung is too slow, so the scale drops, at the last rung.
-        let cost = machine(4.0, RUNG_COST, 0.5);
+        // Five budgets: every rung is too slow, so the scale drops, at rung 8.
+        let cost = machine(5.0, RUNG_COST, 0.3);
         let s = *steer(&mut g, 2000, &cost).last().unwrap();
-        assert!(s.scale < 1.0 && s.rung as usize == LADDER.len() - 1 && cost(s) <= BUDGET, "{s:?} costs {}", cost(s));
+        assert!(s.scale < 1.0 && s.rung == SCALED_RUNG && cost(s) <= BUDGET, "{s:?} costs {}", cost(s));
     }
 
     #[test]
