@@ -26,7 +26,8 @@ PLAYER OPTIONS:
     --hold T            show the frame at T and stay there
     --loop              start over at the end instead of exiting
     --square N          adaptive square size, 1 traces every pixel [default: 8]
-    --scale S           internal resolution: auto, or a fixed factor 0.1..1 [default: auto]
+    --scale S           auto (quality rungs, then resolution), or a fixed factor
+                        0.1..1 at full quality [default: auto]
     --fps               show the frame rate in the title, print a summary on exit
     --timeline FILE     play FILE instead of the built-in timeline (reloaded on change)
     --song FILE         play FILE instead of the built-in song (reloaded on change)

@@ -1,9 +1,10 @@
 //! The windowed player: a winit window whose frames the engine ray traces on
 //! all cores at the moment the wall clock shows, presented with softbuffer.
 //! The window code only sizes buffers, scales and presents; what a frame shows
-//! is a pure function of its time. Slow frames are dropped, never slowed: when
-//! the window is too large for the machine, frames render at a lower internal
-//! resolution and are scaled up. While sound plays, the picture's clock is
+//! is a pure function of its time and settings. Slow frames are dropped,
+//! never slowed: when the window is too large for the machine, the engine's
+//! governor steps down the quality ladder, then renders at a lower internal
+//! resolution and scales up. While sound plays, the picture's clock is
 //! the sound's (`audio`).
 
 use crate::audio::{self, Sound};
