@@ -57,7 +57,7 @@ const LADDER_SCALE_COST: (f32, f32) = (0.26, 1.6);
 const MIN_COST: f32 = 0.01;
 /// Most steps of any list.
 const MAX_STEPS: usize = {
-    let (ladder, scales) = (Steps::Ladder.len(), Steps::Scales.len());
+    let (ladder, scales) = (Steps::Ladder.count(), Steps::Scales.count());
     if ladder > scales { ladder } else { scales }
 };
 
@@ -96,16 +96,16 @@ pub enum Steps {
 
 impl Steps {
     /// Number of steps.
-    pub const fn len(self) -> usize {
+    pub const fn count(self) -> usize {
         match self {
             Steps::Ladder => LADDER.len() + (LADDER_TOP_LEVEL - MIN_LEVEL + 1) as usize,
             Steps::Scales => (LEVELS - MIN_LEVEL + 1) as usize,
         }
     }
 
-    /// Step `i`, 0 (least error) ..< [`Steps::len`].
+    /// Step `i`, 0 (least error) ..< [`Steps::count`].
     pub fn at(self, i: usize) -> Step {
-        debug_assert!(i < self.len());
+        debug_assert!(i < self.count());
         let (rung, level) = match self {
             Steps::Ladder if i < LADDER.len() => (i, LEVELS),
             Steps::Ladder => (SCALED_RUNG as usize, LADDER_TOP_LEVEL - (i - LADDER.len()) as u32),
@@ -164,7 +164,7 @@ pub struct Auto {
 impl Auto {
     fn new(steps: Steps, budget: f32) -> Auto {
         let mut cost = [0.0; MAX_STEPS];
-        for (i, c) in cost.iter_mut().enumerate().take(steps.len()) {
+        for (i, c) in cost.iter_mut().enumerate().take(steps.count()) {
             *c = steps.prior(i);
         }
         Auto { steps, budget, at: 0, smoothed: 0.0, slow: 0.0, sum: 0.0, samples: 0, cost, left: None }
@@ -185,7 +185,7 @@ impl Auto {
         }
         let predicted = self.cost[self.at] / self.cost[left];
         let g = libm::sqrtf(time / time_left / predicted).clamp(0.5, 2.0);
-        let (n, span) = (self.steps.len(), self.at.abs_diff(left) as f32);
+        let (n, span) = (self.steps.count(), self.at.abs_diff(left) as f32);
         for (j, c) in self.cost[..n].iter_mut().enumerate() {
             // How far `j` is from `left` towards this step, 0 to 1.
             let part = if (j > left) == (self.at > left) && j != left { (j.abs_diff(left) as f32 / span).min(1.0) } else { 0.0 };
@@ -210,7 +210,7 @@ impl Auto {
         {
             self.learn(left, self.sum / self.samples as f32);
         }
-        let (budget, last) = (self.budget, self.steps.len() - 1);
+        let (budget, last) = (self.budget, self.steps.count() - 1);
         let next = if self.smoothed > budget && self.at < last && (self.samples >= LOWER_AFTER || self.smoothed > 2.0 * budget) {
             // Down to the least error predicted to fit, or the last step.
             (self.at + 1..=last).find(|&i| self.predict(self.smoothed, i) <= LOWER_FIT * budget).unwrap_or(last)
@@ -291,7 +291,7 @@ mod tests {
 
     /// The position of `step` in `steps`, if it is one of them.
     fn index(steps: Steps, step: Step) -> Option<usize> {
-        (0..steps.len()).find(|&i| steps.at(i) == step)
+        (0..steps.count()).find(|&i| steps.at(i) == step)
     }
 
     /// A seeded generator of numbers in 0..1.
@@ -304,8 +304,8 @@ mod tests {
 
     #[test]
     fn the_lists_go_from_least_error_to_cheapest() {
-        let ladder: Vec<Step> = (0..Steps::Ladder.len()).map(|i| Steps::Ladder.at(i)).collect();
-        assert_eq!(MAX_STEPS, ladder.len().max(Steps::Scales.len()));
+        let ladder: Vec<Step> = (0..Steps::Ladder.count()).map(|i| Steps::Ladder.at(i)).collect();
+        assert_eq!(MAX_STEPS, ladder.len().max(Steps::Scales.count()));
         // Every rung at full resolution first, then the scales at the last rung.
         for (i, s) in ladder.iter().enumerate().take(LADDER.len()) {
             assert_eq!(*s, Step { rung: i as u32, scale: 1.0 });
@@ -315,11 +315,11 @@ mod tests {
         }
         assert_eq!(ladder[LADDER.len()].scale, 0.5);
         assert_eq!(ladder.last().unwrap().scale, MIN_LEVEL as f32 / LEVELS as f32);
-        let only: Vec<Step> = (0..Steps::Scales.len()).map(|i| Steps::Scales.at(i)).collect();
+        let only: Vec<Step> = (0..Steps::Scales.count()).map(|i| Steps::Scales.at(i)).collect();
         assert!(only.iter().all(|s| s.rung == 0));
         assert_eq!((only[0].scale, only.last().unwrap().scale), (1.0, 0.25));
         for steps in [Steps::Ladder, Steps::Scales] {
-            for i in 1..steps.len() {
+            for i in 1..steps.count() {
                 assert!(steps.prior(i) < steps.prior(i - 1), "{steps:?}: step {i} is not cheaper than {}", i - 1);
                 assert!(steps.at(i).scale <= steps.at(i - 1).scale);
             }
@@ -468,7 +468,7 @@ mod tests {
             let s = settled[0];
             let i = index(Steps::Ladder, s).expect("a step of the list");
             assert_eq!(changes(settled), 0, "case {case}: load {load}, fixed {fixed}, rungs {rungs:?}: {:?}", &settled[..30]);
-            assert!(cost(s) <= BUDGET || i == Steps::Ladder.len() - 1, "case {case}: settled over budget at {s:?}: {}", cost(s) / BUDGET);
+            assert!(cost(s) <= BUDGET || i == Steps::Ladder.count() - 1, "case {case}: settled over budget at {s:?}: {}", cost(s) / BUDGET);
             // Not needlessly low: no step before it costs less than 0.6 of the budget.
             let roomy = (0..i).find(|&j| cost(Steps::Ladder.at(j)) <= 0.6 * BUDGET);
             assert_eq!(roomy, None, "case {case}: load {load}: settled at {s:?} though step {roomy:?} has room");
@@ -492,7 +492,7 @@ mod tests {
                 assert!(index(steps, *s).is_some(), "{s:?} is not a step of {steps:?}");
             }
             // Both ends are reached.
-            assert!(seen.contains(&steps.at(0)) && seen.contains(&steps.at(steps.len() - 1)));
+            assert!(seen.contains(&steps.at(0)) && seen.contains(&steps.at(steps.count() - 1)));
         }
     }
 

@@ -42,7 +42,7 @@ impl Upscale {
     /// source image `src`; `scratch` holds at least [`Upscale::scratch`].
     pub fn rows(&self, src: &[u32], y0: u32, out: &mut [u32], scratch: &mut [u32]) {
         let (sw, dw) = (self.sw as usize, self.dw as usize);
-        debug_assert!(src.len() == sw * self.sh as usize && out.len() % dw == 0 && scratch.len() >= Self::scratch(self.sw, self.dw));
+        debug_assert!(src.len() == sw * self.sh as usize && out.len().is_multiple_of(dw) && scratch.len() >= Self::scratch(self.sw, self.dw));
         if (self.sw, self.sh) == (self.dw, self.dh) {
             out.copy_from_slice(&src[y0 as usize * dw..][..out.len()]);
             return;
