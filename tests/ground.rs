@@ -87,17 +87,17 @@ impl Reference {
                 Shape::Plane { .. } => unreachable!("spheres only"),
             })
             .collect();
-        Reference { scene: scene.clone(), spheres }
+        Reference { scene: *scene, spheres }
     }
 
     /// Closest sphere hit (index, distance) or light (None, distance).
     fn closest(&self, o: DVec3, d: DVec3) -> Option<(Option<usize>, f64)> {
         let mut best: Option<(Option<usize>, f64)> = None;
         let mut take = |id, t: Option<f64>| {
-            if let Some(t) = t {
-                if best.is_none_or(|(_, b)| t < b) {
-                    best = Some((id, t));
-                }
+            if let Some(t) = t
+                && best.is_none_or(|(_, b)| t < b)
+            {
+                best = Some((id, t));
             }
         };
         for (i, (c, r, _)) in self.spheres.iter().enumerate() {

@@ -428,7 +428,7 @@ fn thousands_of_objects_are_one_located_error() {
     }
     let path = temp("many.timeline");
     std::fs::write(&path, &src).unwrap();
-    let e = load(&path).err().expect("5000 spheres do not fit in a shot");
+    let e = load(&path).expect_err("5000 spheres do not fit in a shot");
     located(&path, &e).unwrap();
     assert!(e.contains(":35:3: too many objects"), "{e}");
 }
@@ -465,13 +465,13 @@ fn invalid_utf8_is_located_on_load_and_on_live_reload() {
     let path = temp("latin1.timeline");
     write_aged(&path, LATIN1, 100);
     let want = format!("{}:3:12: invalid UTF-8", path.display());
-    let e = load(&path).err().expect("not UTF-8");
+    let e = load(&path).expect_err("not UTF-8");
     assert!(e.starts_with(&want), "{e}");
     // Live: a good file, then the broken edit.
     write_aged(&path, b"shot \"a\" 0 5\n", 50);
     let mut watched = Watched::new(path.clone()).unwrap();
     write_aged(&path, LATIN1, 10);
-    let e = watched.poll().expect("the file changed").err().expect("the edit is broken");
+    let e = watched.poll().expect("the file changed").expect_err("the edit is broken");
     assert!(e.starts_with(&want), "{e}");
     assert_eq!(watched.timeline.shots.len(), 1, "the last good timeline plays on");
 }
@@ -482,7 +482,7 @@ fn an_oversized_timeline_is_one_located_error() {
     let mut src = b"shot \"a\" 0 1\n".to_vec();
     src.resize(raytro_engine::timeline::MAX_SOURCE_BYTES + 1, b' ');
     std::fs::write(&path, &src).unwrap();
-    let e = load(&path).err().expect("over the limit");
+    let e = load(&path).expect_err("over the limit");
     // The first byte past the limit: line 2, after the 13 bytes of line 1.
     let column = raytro_engine::timeline::MAX_SOURCE_BYTES - 13 + 1;
     assert_eq!(e, format!("{}:2:{column}: the timeline is longer than 1 MiB (1048576 bytes)", path.display()));

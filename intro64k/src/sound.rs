@@ -101,8 +101,10 @@ extern "C" fn writer(_: *mut c_void) -> *mut c_void {
 fn run() {
     // SAFETY: START was written before this thread started.
     let Start { start, clock, end } = unsafe { START };
+    // Through a raw pointer: a reference to a `static mut` is not taken directly.
+    let slot = &raw mut SYNTH;
     // SAFETY: this thread alone touches the renderer, once.
-    let synth = unsafe { Synth::init(&mut *&raw mut SYNTH, &SONG) };
+    let synth = unsafe { Synth::init(&mut *slot, &SONG) };
     let mut pcm = match Pcm::open(RATE, LATENCY_US) {
         Ok(pcm) => pcm,
         Err(e) => return silent(e),

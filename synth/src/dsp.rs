@@ -296,7 +296,7 @@ impl Voice {
                 return;
             }
             self.level = level;
-            if self.t % CONTROL == 0 {
+            if self.t.is_multiple_of(CONTROL) {
                 self.control(p, d);
             }
             self.t = self.t.saturating_add(1);
@@ -455,7 +455,7 @@ pub(crate) fn limit(x: f32) -> f32 {
     if a <= KNEE {
         return x;
     }
-    if !(a < f32::INFINITY) {
+    if !a.is_finite() {
         return if a.is_nan() {
             0.0
         } else {

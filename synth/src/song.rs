@@ -217,7 +217,7 @@ impl Song {
         let Some(track) = self.pulse_track else {
             return 0.0;
         };
-        if !(t >= 0.0) {
+        if t.is_nan() || t < 0.0 {
             return 0.0;
         }
         let frame = (t as f64 * RATE as f64) as u64;
@@ -776,7 +776,7 @@ impl<'a> Parser<'a> {
         let bar = self
             .number(head)
             .map_err(|_| self.error(head, "expected a bar number"))?;
-        if !(bar >= 0.0 && bar <= 10_000.0 && bar == (bar as u32) as f32) {
+        if !((0.0..=10_000.0).contains(&bar) && bar == (bar as u32) as f32) {
             return Err(self.error(head, "expected a bar number"));
         }
         let Some(_) = words.get(1) else {
@@ -791,8 +791,7 @@ impl<'a> Parser<'a> {
                 last,
             ) {
                 (Some(n), Some(p))
-                    if n >= 1
-                        && n <= 256
+                    if (1..=256).contains(&n)
                         && self.pattern_names[..self.song.n_patterns as usize]
                             .iter()
                             .all(|&name| name != w.text) =>

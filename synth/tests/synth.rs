@@ -241,7 +241,7 @@ impl Rng {
 
 #[test]
 fn random_patches_never_give_nan_or_exceed_full_scale() {
-    let mut rng = Rng(0x5EED_0F_50_4E6);
+    let mut rng = Rng(0x05EE_D0F5_04E6);
     let waves = ["sine", "triangle", "saw", "square", "noise", "off"];
     let steps = [
         "C-1", "A0", "E2", "A4", "C#6", "G9", "x", "X", ".", "_", "_", "_",

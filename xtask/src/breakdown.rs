@@ -233,7 +233,7 @@ mod tests {
         let bytes = std::fs::read(&exe).unwrap();
         let needle = b"parts_add_up_to_the_file".to_vec();
         let song = b"symbols_go_to_their_crate".to_vec();
-        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()], &[song.clone()]).unwrap();
+        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()], std::slice::from_ref(&song)).unwrap();
         assert_eq!(parts.values().sum::<usize>(), bytes.len());
         assert_eq!(parts[&Part::TimelineData], needle.len());
         assert_eq!(parts[&Part::SongData], song.len());

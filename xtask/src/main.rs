@@ -2,7 +2,8 @@
 //! `target/dist/raytro-64k`: the presenter (intro64k/) packed behind the
 //! self-extracting stub (packer/stub/), then reports its size, the budget
 //! left and where the bytes go, and fails if it is over 65,536 bytes.
-//! `cargo xtask test` (what CI runs) does that and runs every test.
+//! `cargo xtask test` (what CI runs) does that and runs every test;
+//! `cargo xtask lint` (CI runs it too) runs clippy over the three workspaces.
 
 mod breakdown;
 mod elf;
@@ -20,10 +21,11 @@ use std::process::{Command, ExitCode};
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
-const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test
+const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test | cargo xtask lint
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
-  test             dist, then cargo test --release --workspace; fails if either does";
+  test             dist, then cargo test --release --workspace; fails if either does
+  lint             clippy, warnings as errors, on the workspace, intro64k and the stub";
 
 fn main() -> ExitCode {
     let args: Vec<OsString> = std::env::args_os().skip(1).collect();
@@ -35,6 +37,8 @@ fn main() -> ExitCode {
         },
         Some("test") if args.len() == 1 => test(),
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
+        Some("lint") if args.len() == 1 => lint(),
+        Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -163,6 +167,50 @@ fn test() -> Result<(), String> {
         (true, false) => Err("tests failed".into()),
         (false, false) => Err("the 64 KiB build and the tests failed".into()),
     }
+}
+
+/// Clippy with warnings as errors (undocumented `unsafe` blocks included)
+/// on every target of the three workspaces: the root one, the presenter and
+/// the unpacker stub. All three run, so one pass reports every warning.
+fn lint() -> Result<(), String> {
+    let root = root();
+    let lint_dir = root.join("target/lint");
+    std::fs::create_dir_all(&lint_dir).map_err(|e| format!("{}: {e}", lint_dir.display()))?;
+    // The stub's build script bakes a packed intro in; an empty one is
+    // enough to check its code.
+    let payload = lint_dir.join("payload.lzma");
+    if !payload.exists() {
+        std::fs::write(&payload, b"").map_err(|e| format!("{}: {e}", payload.display()))?;
+    }
+    let clippy = |manifest: &str, extra: &[&str], env: &[(&str, &std::ffi::OsStr)]| -> Result<bool, String> {
+        let mut cmd = cargo();
+        cmd.current_dir(&root).args(["clippy", "--quiet", "--manifest-path", manifest, "--all-targets"]).args(extra);
+        cmd.args(["--", "-D", "warnings", "-W", "clippy::undocumented_unsafe_blocks"]);
+        // The root workspace's own target directory, so the three share
+        // their dependencies' check builds.
+        cmd.env("CARGO_TARGET_DIR", root.join("target"));
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        Ok(cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?.success())
+    };
+    let workspace = clippy("Cargo.toml", &["--workspace"], &[])?;
+    let presenter = clippy("intro64k/Cargo.toml", &[], &[])?;
+    let stub = clippy(
+        "packer/stub/Cargo.toml",
+        &[],
+        &[
+            ("RAYTRO_PACKED", payload.as_os_str()),
+            ("RAYTRO_UNPACKED_LEN", "0".as_ref()),
+            ("RAYTRO_LZMA_PROPS", "3,0,2".as_ref()),
+            ("RAYTRO_BRANCHES", "none".as_ref()),
+        ],
+    )?;
+    let failed: Vec<&str> = [(workspace, "the workspace"), (presenter, "intro64k"), (stub, "packer/stub")]
+        .into_iter()
+        .filter_map(|(ok, name)| (!ok).then_some(name))
+        .collect();
+    if failed.is_empty() { Ok(()) } else { Err(format!("clippy found warnings in {}", failed.join(", "))) }
 }
 
 /// Whether two ELF files load about as many bytes. A stripped build and

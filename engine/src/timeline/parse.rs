@@ -569,9 +569,9 @@ impl<'a> Parser<'a> {
     #[cfg(feature = "checks")]
     fn check_path(&self, order: &[(u16, u16)], prop: &Info) -> Result<(), Error> {
         let keys = &self.tl.keys[self.tl.keys.len() - order.len()..];
-        for n in 1..keys.len() {
+        for (n, &(_, raw)) in order.iter().enumerate().skip(1) {
             if !segment_in_range(keys, n, &prop.range, prop.arity as usize) {
-                let at = self.keys[order[n].1 as usize].at;
+                let at = self.keys[raw as usize].at;
                 let message = if prop.range.direction {
                     "this direction comes too close to zero on the way to this key (add a key between)"
                 } else {
