@@ -5,6 +5,7 @@
 //! timeline's.
 
 use crate::RATE;
+use raytro_lex::{decimal, line_column};
 
 /// Patches (instruments) per song.
 pub const MAX_PATCHES: usize = 16;
@@ -401,11 +402,8 @@ fn find(names: &[&str], name: &str) -> Option<usize> {
 
 impl<'a> Parser<'a> {
     fn error_at(&self, start: usize, message: &'static str, len: usize) -> Error {
-        let src = self.src;
-        let start = start.min(src.len());
-        let line_start = src[..start].rfind('\n').map_or(0, |i| i + 1);
-        let line = src[..line_start].matches('\n').count() as u32 + 1;
-        let column = src[line_start..start].chars().count() as u32 + 1;
+        let start = start.min(self.src.len());
+        let (line, column) = line_column(self.src.as_bytes(), start);
         Error {
             line,
             column,
@@ -887,60 +885,4 @@ fn note(w: &str) -> Option<u8> {
     };
     let midi = 12 * (octave + 1) + class + accidental;
     (0..=127).contains(&midi).then(|| midi as u8 + NOTE)
-}
-
-/// A decimal number (`1`, `-0.5`, `2e-3`), rounded once to f32; `None` for
-/// anything else (no `inf`, no `nan`).
-pub(crate) fn decimal(s: &str) -> Option<f32> {
-    let b = s.as_bytes();
-    let mut i = 0;
-    let negative = matches!(b.first(), Some(b'-'));
-    if matches!(b.first(), Some(b'-' | b'+')) {
-        i = 1;
-    }
-    let (mut mantissa, mut exponent, mut digits, mut seen_dot) = (0u64, 0i32, 0, false);
-    while i < b.len() {
-        match b[i] {
-            c @ b'0'..=b'9' => {
-                if mantissa < 1_000_000_000_000_000_000 {
-                    mantissa = mantissa * 10 + (c - b'0') as u64;
-                    exponent -= seen_dot as i32;
-                } else {
-                    exponent += !seen_dot as i32;
-                }
-                digits += 1;
-            }
-            b'.' if !seen_dot => seen_dot = true,
-            _ => break,
-        }
-        i += 1;
-    }
-    if digits == 0 {
-        return None;
-    }
-    if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-        i += 1;
-        let sign = match b.get(i) {
-            Some(b'-') => -1,
-            Some(b'+') => 1,
-            _ => 0,
-        };
-        i += (sign != 0) as usize;
-        let start = i;
-        let mut e = 0i32;
-        while i < b.len() && b[i].is_ascii_digit() {
-            e = (e * 10 + (b[i] - b'0') as i32).min(10_000);
-            i += 1;
-        }
-        if i == start {
-            return None;
-        }
-        exponent += if sign < 0 { -e } else { e };
-    }
-    if i != b.len() {
-        return None;
-    }
-    let value = mantissa as f64 * libm::pow(10.0, exponent as f64);
-    let value = if negative { -value } else { value };
-    (value.abs() <= f32::MAX as f64).then_some(value as f32)
 }

@@ -37,7 +37,7 @@ pub enum Part {
 impl Part {
     fn label(self) -> &'static str {
         match self {
-            Part::Engine => "engine (raytro_engine)",
+            Part::Engine => "engine (raytro_engine, lex)",
             Part::Font => "font (raytro_engine::font)",
             Part::TimelineData => "timeline data (text)",
             Part::Sound => "sound (synth, pcm, 64k::sound)",
@@ -72,7 +72,8 @@ fn crate_of(symbol: &str) -> &str {
 pub fn part_of(symbol: &str) -> Part {
     match crate_of(symbol) {
         "raytro_engine" if symbol.trim_start_matches('<').starts_with("raytro_engine::font::") => Part::Font,
-        "raytro_engine" => Part::Engine,
+        // The number lexer is the timeline parser's.
+        "raytro_engine" | "raytro_lex" => Part::Engine,
         "raytro_synth" | "raytro_pcm" => Part::Sound,
         "raytro_64k" if symbol.trim_start_matches('<').starts_with("raytro_64k::sound::") => Part::Sound,
         // With LTO the presenter's `main` holds its inlined start-up code.
@@ -204,6 +205,7 @@ mod tests {
         assert_eq!(part_of("raytro_engine::font::GLYPHS"), Part::Font);
         assert_eq!(part_of("<raytro_engine::timeline::Timeline as core::fmt::Debug>::fmt"), Part::Engine);
         assert_eq!(part_of("raytro_64k::present"), Part::Presenter);
+        assert_eq!(part_of("raytro_lex::decimal"), Part::Engine);
         assert_eq!(part_of("raytro_synth::Synth::render"), Part::Sound);
         assert_eq!(part_of("raytro_pcm::Pcm::write"), Part::Sound);
         assert_eq!(part_of("raytro_64k::sound::writer"), Part::Sound);
