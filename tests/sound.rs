@@ -13,10 +13,10 @@ mod support;
 use raytro_synth::RATE;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use support::frames::{display, scratch, PATIENCE};
+use support::frames::assert_escape_quits;
+use support::launch::{display, open, packed, run_to_end, scratch, skip, PATIENCE, RAYTRO};
 use support::x11;
 
-const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
 /// Seconds of the intro the playing tests hear: the last ones.
 const TAIL: f32 = 3.0;
 
@@ -132,10 +132,8 @@ fn player_plays_the_soundtrack_unbroken_to_the_end() {
     let start = duration() - TAIL;
     // Full resolution at a large size: frames keep every core busy.
     let args = ["--start", &start.to_string(), "--size", "960x540", "--scale", "1"];
-    let mut app = display.launch(Path::new(RAYTRO), &args, &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    assert_eq!(app.stderr(), "", "a run with sound prints nothing");
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &args, &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "a run with sound prints nothing");
     // The picture waits at its first moment, --start, until the sound is there.
     assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.1, "the player");
 }
@@ -148,13 +146,12 @@ fn looped_player_goes_on_from_the_start_without_a_gap() {
     let track = soundtrack(&dir);
     let (home, capture) = home(&dir, "home", None);
     let start = duration() - 1.0;
-    let mut app = display.launch(Path::new(RAYTRO), &["--start", &start.to_string(), "--loop", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--start", &start.to_string(), "--loop", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     // Past the end and well into the second time round.
     let heard = |c: &Path| std::fs::metadata(c).map_or(0, |m| m.len() / 4);
     let enough = x11::poll(PATIENCE, || (heard(&capture) > 4 * RATE as u64).then_some(()));
     assert!(enough.is_some(), "4 s of sound did not come: {} frames; stderr: {}", heard(&capture), app.stderr());
-    support::frames::assert_escape_quits(&display, window, &mut app);
+    assert_escape_quits(&display, window, &mut app);
     let capture = raw(&std::fs::read(&capture).unwrap());
     let at = offset(&track, &capture, (start * RATE as f32) as usize);
     let first = track.len() - at;
@@ -172,10 +169,7 @@ fn without_a_sound_device_the_player_plays_silent_in_one_line() {
     let Some(display) = display(&dir) else { return };
     let (home, _) = home(&dir, "home", Some("no_such_plugin"));
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(Path::new(RAYTRO), &["--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &["--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.starts_with("raytro: no sound: ") && stderr.contains("playing silent"), "{stderr}");
 }
@@ -189,17 +183,13 @@ fn without_libasound_the_player_plays_silent_in_one_line() {
     // A private mount namespace where the library is an empty file.
     let probe = Command::new("unshare").args(["-m", "--propagation", "private", "true"]).status();
     if !probe.is_ok_and(|s| s.success()) {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "SKIPPED: cannot make a mount namespace (unshare -m) to hide libasound");
+        skip("cannot make a mount namespace (unshare -m) to hide libasound");
         return;
     }
     let start = (duration() - 1.5).to_string();
     let script = format!("mount --bind /dev/null '{}' && exec \"$0\" \"$@\"", library.display());
     let args = ["-m", "--propagation", "private", "sh", "-c", &script, RAYTRO, "--start", &start, "--size", "320x180"];
-    let mut app = display.launch(Path::new("unshare"), &args, &[]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, Path::new("unshare"), &args, &[]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.contains("no sound: cannot load libasound.so.2") && stderr.contains("playing silent"), "{stderr}");
 }
@@ -210,8 +200,7 @@ fn libasound() -> Option<PathBuf> {
         .iter()
         .find_map(|p| std::fs::canonicalize(p).ok());
     if found.is_none() {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "SKIPPED: libasound.so.2 not found");
+        skip("libasound.so.2 not found");
     }
     found
 }
@@ -223,25 +212,14 @@ fn mute_and_hold_play_nothing() {
     let Some(display) = display(&dir) else { return };
     let (home, capture) = home(&dir, "home", None);
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(Path::new(RAYTRO), &["--mute", "--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success() && app.stderr().is_empty(), "{status}; stderr: {}", app.stderr());
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &["--mute", "--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "--mute prints nothing");
     assert!(!capture.exists(), "--mute opened the sound device");
 
-    let mut app = display.launch(Path::new(RAYTRO), &["--hold", "3", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--hold", "3", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     std::thread::sleep(std::time::Duration::from_millis(500));
-    support::frames::assert_escape_quits(&display, window, &mut app);
+    assert_escape_quits(&display, window, &mut app);
     assert!(!capture.exists(), "--hold opened the sound device");
-}
-
-/// `target/dist/raytro-64k`, which `cargo xtask dist` (and `cargo xtask test`) makes.
-fn packed() -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/dist/raytro-64k");
-    assert!(path.exists(), "{} is missing: build it with `cargo xtask dist` (the test command `cargo xtask test` does)", path.display());
-    let size = std::fs::metadata(&path).unwrap().len();
-    assert!(size <= 65_536, "{} is {size} bytes, over the 65,536-byte budget", path.display());
-    path
 }
 
 #[test]
@@ -254,10 +232,8 @@ fn packed_intro_plays_the_soundtrack_unbroken_to_the_end() {
     let (home, capture) = home(&dir, "home", None);
     // The picture waits at --start until the synthesiser has got there.
     let start = duration() - TAIL;
-    let mut app = display.launch(&exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    assert_eq!(app.stderr(), "", "a run with sound prints nothing");
+    let stderr = run_to_end(&display, &exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "a run with sound prints nothing");
     assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.001, "raytro-64k");
 }
 
@@ -269,10 +245,7 @@ fn packed_intro_without_a_sound_device_plays_silent_in_one_line() {
     let Some(display) = display(&dir) else { return };
     let (home, _) = home(&dir, "home", Some("no_such_plugin"));
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(&exe, &["--start", &start], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, &exe, &["--start", &start], &[("HOME", home.to_str().unwrap())]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.starts_with("raytro-64k: no sound: ") && stderr.contains("playing silent"), "{stderr}");
 }

@@ -11,14 +11,14 @@ use raytro::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
-use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, display_at_depth, headless, photo, psnr_shown, PATIENCE, PSNR_FLOOR, REQUIRE_X, SCREEN};
+use support::frames::{assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, headless, photo, psnr_shown, PSNR_FLOOR};
+use support::launch::{assert_keys_held_at_launch_do_nothing, assert_no_display_is_one_line, covers_screen, display, display_at_depth, open, run_to_end, PATIENCE, RAYTRO, REQUIRE_X};
 use support::x11;
 
-const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
 /// A moment of the first shot with the title and the subtitle on screen.
 const HOLD: &str = "4";
 fn scratch(test: &str) -> PathBuf {
-    support::frames::scratch(&format!("window-{test}"))
+    support::launch::scratch(&format!("window-{test}"))
 }
 
 /// A small timeline: a red ball before `background`, for `seconds`.
@@ -33,8 +33,7 @@ fn small_timeline(background: &str, seconds: f32) -> String {
 fn held_frame_matches_the_headless_render_and_keys_switch_fullscreen() {
     let dir = scratch("held");
     let Some(display) = display(&dir) else { return };
-    let mut app = display.launch(Path::new(RAYTRO), &["--hold", HOLD, "--size", "640x360"], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--hold", HOLD, "--size", "640x360"], &[]);
 
     assert_shows(&display, window, &dir, HOLD, (640, 360), "the held frame");
     assert_fullscreen_and_back(&display, window, &dir, HOLD, (640, 360), "the held frame");
@@ -53,10 +52,8 @@ fn held_frame_matches_the_headless_render_and_keys_switch_fullscreen() {
 fn starts_fullscreen_and_w_returns_to_the_requested_size() {
     let dir = scratch("fullscreen");
     let Some(display) = display(&dir) else { return };
-    let mut app = display.launch(Path::new(RAYTRO), &["--fullscreen", "--hold", HOLD, "--size", "480x270"], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
-    let full = |g: &x11::Geometry| (g.x, g.y, g.width, g.height) == (0, 0, SCREEN.0, SCREEN.1);
-    display.wait_geometry(window, Duration::from_secs(10), full).unwrap_or_else(|g| panic!("--fullscreen: {g:?}"));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--fullscreen", "--hold", HOLD, "--size", "480x270"], &[]);
+    display.wait_geometry(window, Duration::from_secs(10), covers_screen).unwrap_or_else(|g| panic!("--fullscreen: {g:?}"));
     display.key(window, "w").unwrap();
     let windowed = |g: &x11::Geometry| (g.width, g.height) == (480, 270);
     display.wait_geometry(window, Duration::from_secs(5), windowed).unwrap_or_else(|g| panic!("W after --fullscreen: {g:?}"));
@@ -69,8 +66,7 @@ fn close_button_quits_with_status_0() {
     let dir = scratch("close");
     let Some(display) = display(&dir) else { return };
     // Playing, not held: the close must get through while frames render.
-    let mut app = display.launch(Path::new(RAYTRO), &["--size", "320x180", "--loop"], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--size", "320x180", "--loop"], &[]);
     assert_close_quits(&display, window, &mut app);
 }
 
@@ -80,8 +76,7 @@ fn hidpi_window_keeps_physical_pixels() {
     let Some(display) = display(&dir) else { return };
     // winit's X11 back end takes the scale factor from here.
     let env = [("WINIT_X11_SCALE_FACTOR", "2")];
-    let mut app = display.launch(Path::new(RAYTRO), &["--hold", HOLD, "--size", "400x240"], &env).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--hold", HOLD, "--size", "400x240"], &env);
     let sized = |g: &x11::Geometry| (g.width, g.height) == (400, 240);
     display.wait_geometry(window, Duration::from_secs(10), sized).unwrap_or_else(|g| panic!("--size is physical pixels: {g:?}"));
     assert_shows(&display, window, &dir, HOLD, (400, 240), "the held frame at scale factor 2");
@@ -97,13 +92,10 @@ fn intro_ends_on_the_clock_and_reports_its_frame_rate() {
     let began = Instant::now();
     // Muted: a machine without a sound device adds its one line to stderr.
     let args = ["--timeline", file.to_str().unwrap(), "--fps", "--mute", "--size", "320x180"];
-    let mut app = display.launch(Path::new(RAYTRO), &args, &[]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("a 1.5 s intro did not end by itself");
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &args, &[]);
     let took = began.elapsed();
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
     // Frames are dropped, never sped up: 1.5 s of intro take 1.5 s.
     assert!(took >= Duration::from_millis(1500), "ended after {took:?}");
-    let stderr = app.stderr();
     let lines: Vec<&str> = stderr.lines().collect();
     assert_eq!(lines.len(), 1, "one summary line: {stderr}");
     // "N frames in S s: F fps, mean render R ms, mean scale K"
@@ -124,8 +116,7 @@ fn looped_intro_starts_over_and_survives_minimising() {
     let file = dir.join("short.timeline");
     std::fs::write(&file, small_timeline("0 0 1", 1.0)).unwrap();
     let args = ["--timeline", file.to_str().unwrap(), "--loop", "--size", "320x180"];
-    let mut app = display.launch(Path::new(RAYTRO), &args, &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &args, &[]);
     display.minimise(window).unwrap();
     // Past the end twice over, minimised: still playing.
     std::thread::sleep(Duration::from_millis(2500));
@@ -148,8 +139,7 @@ fn timeline_file_reloads_and_a_broken_edit_keeps_the_last_good_one() {
     let size = (320, 180);
     std::fs::write(&file, small_timeline("0 0 1", 5.0)).unwrap();
     let path = file.to_str().unwrap();
-    let mut app = display.launch(Path::new(RAYTRO), &["--timeline", path, "--hold", "1", "--size", "320x180"], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--timeline", path, "--hold", "1", "--size", "320x180"], &[]);
     let blue = headless(&dir, "blue.png", "1", size, &["--timeline", path]);
     let psnr = psnr_shown(&display, window, size, &blue, &dir.join("window-blue.png"));
     assert!(psnr >= PSNR_FLOOR, "first timeline: PSNR {psnr:.1} dB");
@@ -183,27 +173,7 @@ fn timeline_file_reloads_and_a_broken_edit_keeps_the_last_good_one() {
 fn keys_held_at_launch_do_nothing() {
     let dir = scratch("held-keys");
     let Some(display) = display(&dir) else { return };
-    // Esc and F are down before the window exists: only presses made while
-    // it plays may act, so it neither quits nor goes fullscreen.
-    display.hold_key("Escape").unwrap();
-    display.hold_key("f").unwrap();
-    let mut app = display.launch(Path::new(RAYTRO), &["--loop", "--size", "320x180"], &[]).unwrap();
-    let found = display.find_window("^raytro", PATIENCE);
-    // Until the window has the focus, or the player has quit.
-    let focused = found.as_ref().is_ok_and(|&w| {
-        x11::poll(PATIENCE, || (display.focused() == Some(w) || !app.running()).then_some(())).is_some() && display.focused() == Some(w)
-    });
-    // Time for the presses made up on focus to arrive, and for auto-repeat.
-    std::thread::sleep(Duration::from_millis(1500));
-    let running = app.running();
-    let geometry = found.as_ref().ok().and_then(|&w| display.geometry(w).ok());
-    display.release_key("f").unwrap();
-    display.release_key("Escape").unwrap();
-    assert!(running, "Esc held at launch quit the player: {:?}, stderr: {}", app.wait_exit(Duration::ZERO), app.stderr());
-    let window = found.unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
-    assert!(focused, "the window never got the keyboard focus");
-    let g = geometry.expect("the window's geometry");
-    assert_eq!((g.width, g.height), (320, 180), "F held at launch changed the window: {g:?}");
+    let (mut app, window) = assert_keys_held_at_launch_do_nothing(&display, Path::new(RAYTRO), &["--loop", "--size", "320x180"], (320, 180), "the player");
     // A real press still acts.
     assert_escape_quits(&display, window, &mut app);
 }
@@ -249,18 +219,8 @@ fn without_xvfb_window_tests_skip_aloud_unless_x_is_required() {
 
 #[test]
 fn without_a_display_the_player_fails_in_one_line() {
-    let absent = absent_display();
-    for display in [None, Some(absent.as_str())] {
-        let mut c = Command::new(RAYTRO);
-        c.env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY").env_remove("WAYLAND_SOCKET");
-        if let Some(d) = display {
-            c.env("DISPLAY", d);
-        }
-        let out = x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"));
-        let lines: Vec<&str> = out.stderr.lines().collect();
-        assert_eq!(out.status.code(), Some(1), "DISPLAY={display:?}: {}; stderr: {}", out.status, out.stderr);
-        assert_eq!(lines.len(), 1, "DISPLAY={display:?}: one line, got: {}", out.stderr);
-        assert!(lines[0].contains("`raytro render`"), "DISPLAY={display:?}: {}", lines[0]);
-        assert!(!out.stderr.contains("panicked") && !out.stderr.contains("internal error"), "{}", out.stderr);
+    for line in assert_no_display_is_one_line(Path::new(RAYTRO)) {
+        assert!(line.contains("`raytro render`"), "{line}");
+        assert!(!line.contains("panicked") && !line.contains("internal error"), "{line}");
     }
 }

@@ -9,10 +9,9 @@
 mod support;
 
 use raytro::image::compare;
-use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::time::Duration;
-use support::frames::{absent_display, assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, display, headless, scratch, PATIENCE};
+use support::frames::{assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, headless};
+use support::launch::{assert_keys_held_at_launch_do_nothing, assert_no_display_is_one_line, display, open, packed, scratch, PATIENCE};
 use support::x11;
 
 /// The presenter's window at start.
@@ -22,22 +21,12 @@ const HOLD: &str = "3";
 /// is the same code with the same float operations, so equality is expected.
 const FRAME_PSNR_FLOOR: f64 = 45.0;
 
-/// `target/dist/raytro-64k`, which `cargo xtask dist` (and `cargo xtask test`) makes.
-fn packed() -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/dist/raytro-64k");
-    assert!(path.exists(), "{} is missing: build it with `cargo xtask dist` (the test command `cargo xtask test` does)", path.display());
-    let size = std::fs::metadata(&path).unwrap().len();
-    assert!(size <= 65_536, "{} is {size} bytes, over the 65,536-byte budget", path.display());
-    path
-}
-
 #[test]
 fn packed_intro_window_matches_the_player_and_keys_work() {
     let exe = packed();
     let dir = scratch("window-64k");
     let Some(display) = display(&dir) else { return };
-    let mut app = display.launch(&exe, &["--hold", HOLD], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, &exe, &["--hold", HOLD], &[]);
 
     assert_shows(&display, window, &dir, HOLD, WINDOW, "raytro-64k --hold");
     assert_fullscreen_and_back(&display, window, &dir, HOLD, WINDOW, "raytro-64k --hold");
@@ -50,8 +39,7 @@ fn packed_intro_close_button_quits_with_status_0() {
     let exe = packed();
     let dir = scratch("window-64k-close");
     let Some(display) = display(&dir) else { return };
-    let mut app = display.launch(&exe, &[], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, &exe, &[], &[]);
     assert_close_quits(&display, window, &mut app);
 }
 
@@ -60,25 +48,7 @@ fn packed_intro_names_its_window_and_ignores_keys_held_at_launch() {
     let exe = packed();
     let dir = scratch("window-64k-held");
     let Some(display) = display(&dir) else { return };
-    // Esc and F are down before the window exists: neither may act.
-    display.hold_key("Escape").unwrap();
-    display.hold_key("f").unwrap();
-    let mut app = display.launch(&exe, &[], &[]).unwrap();
-    let found = display.find_window("^raytro", PATIENCE);
-    let focused = found.as_ref().is_ok_and(|&w| {
-        x11::poll(PATIENCE, || (display.focused() == Some(w) || !app.running()).then_some(())).is_some() && display.focused() == Some(w)
-    });
-    // Time for auto-repeat of the held keys to start.
-    std::thread::sleep(Duration::from_millis(1500));
-    let running = app.running();
-    let geometry = found.as_ref().ok().and_then(|&w| display.geometry(w).ok());
-    display.release_key("f").unwrap();
-    display.release_key("Escape").unwrap();
-    assert!(running, "Esc held at launch quit raytro-64k: {:?}, stderr: {}", app.wait_exit(Duration::ZERO), app.stderr());
-    let window = found.unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
-    assert!(focused, "the window never got the keyboard focus");
-    let g = geometry.expect("the window's geometry");
-    assert_eq!((g.width, g.height), WINDOW, "F held at launch changed the window: {g:?}");
+    let (mut app, window) = assert_keys_held_at_launch_do_nothing(&display, &exe, &[], WINDOW, "raytro-64k");
 
     // What window managers and `xdotool search --pid` go by.
     let class = display.property(window, "WM_CLASS").unwrap();
@@ -93,17 +63,7 @@ fn packed_intro_names_its_window_and_ignores_keys_held_at_launch() {
 #[test]
 fn packed_intro_without_a_display_fails_in_one_line() {
     let exe = packed();
-    let absent = absent_display();
-    for display in [None, Some(absent.as_str())] {
-        let mut c = Command::new(&exe);
-        c.env_remove("DISPLAY").env_remove("WAYLAND_DISPLAY");
-        if let Some(d) = display {
-            c.env("DISPLAY", d);
-        }
-        let out = x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(out.status.code(), Some(1), "DISPLAY={display:?}: {}; stderr: {}", out.status, out.stderr);
-        assert_eq!(out.stderr.lines().count(), 1, "DISPLAY={display:?}: one line, got: {}", out.stderr);
-    }
+    assert_no_display_is_one_line(&exe);
 }
 
 #[test]

@@ -4,4 +4,6 @@
 #[allow(dead_code)]
 pub mod frames;
 #[allow(dead_code)]
+pub mod launch;
+#[allow(dead_code)]
 pub mod x11;
