@@ -128,7 +128,7 @@ impl Reference {
                 let local = (p - c) * inv;
                 let sum = local.x.floor() + local.y.floor() + local.z.floor();
                 let parity = sum - (sum * 0.5).floor() * 2.0;
-                m.color.as_dvec3() + (m.color2.as_dvec3() - m.color.as_dvec3()) * parity
+                if parity > 0.5 { m.color2.as_dvec3() } else { m.color.as_dvec3() }
             }
             Texture::Plain => m.color.as_dvec3(),
         };

@@ -78,14 +78,23 @@ pub struct CheckerTexture {
     pub inv_scale: f32,
 }
 
-/// Parity of the checker cell at texture coordinates `local` (0 or 1), and
-/// the cell indices. The tracer and the textured fill both call it, so both
-/// agree on every cell.
+/// Whether the checker cell at texture coordinates `local` shows the second
+/// colour (its parity is odd), and the cell indices. The tracer and the
+/// textured fill both call it, so both agree on every cell.
 #[inline(always)]
-pub fn checker_cell<R: Real>(local: V3<R>, inv_scale: R) -> (R, [R; 3]) {
+pub fn checker_cell<R: Real>(local: V3<R>, inv_scale: R) -> (R::M, [R; 3]) {
     let cells = [cell_index(local.x, inv_scale), cell_index(local.y, inv_scale), cell_index(local.z, inv_scale)];
     let sum = cells[0] + cells[1] + cells[2];
-    (sum - (sum * R::splat(0.5)).floor() * R::splat(2.0), cells)
+    let parity = sum - (sum * R::splat(0.5)).floor() * R::splat(2.0);
+    (parity.gt(R::splat(0.5)), cells)
+}
+
+/// What a checker shows: `color2` where `second`, else `color`. A select,
+/// not a blend, so it is exactly one of the two, in the tracer (on texture
+/// colours) and in the textured fill (on encoded ones) alike.
+#[inline(always)]
+pub fn checker_color<R: Real>(second: R::M, color: V3<R>, color2: V3<R>) -> V3<R> {
+    V3::select(second, color2, color)
 }
 
 /// The checker cell along one axis, clamped to ±1e6. A function, not a

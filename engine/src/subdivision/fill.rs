@@ -6,7 +6,7 @@
 
 use super::refine::{Refiner, Square};
 use crate::color::unpack;
-use crate::features::{checker_cell, compose, resolve, Sample};
+use crate::features::{checker_cell, checker_color, compose, resolve, Sample};
 use crate::simd::{Real, LANES};
 use crate::vec::V3;
 
@@ -54,7 +54,7 @@ impl Refiner<'_> {
         };
         // Lane k: corner k % 4 on checker colour k / 4.
         let second = R::gather(|k| (k / 4) as f32).gt(R::splat(0.5));
-        let base = V3::<R>::select(second, V3::splat(tex.color2), V3::splat(tex.color));
+        let base = checker_color::<R>(second, V3::splat(tex.color), V3::splat(tex.color2));
         let factor = V3::<R>::new(R::gather(|k| c[k % 4].base_factor[0]), R::gather(|k| c[k % 4].base_factor[1]), R::gather(|k| c[k % 4].base_factor[2]));
         let rest = V3::<R>::new(R::gather(|k| c[k % 4].rest[0]), R::gather(|k| c[k % 4].rest[1]), R::gather(|k| c[k % 4].rest[2]));
         let encoded = resolve(compose(base, factor, rest), self.tracer.fade());
@@ -131,9 +131,9 @@ impl Shade<10> for CheckerShade {
     #[inline(always)]
     fn shade<R: Real>(&self, ch: &[R; 10]) -> [u32; LANES] {
         let inv_depth = ch[9].recip();
-        let (parity, _) = checker_cell(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), R::splat(self.inv_scale));
-        let odd = parity.gt(R::splat(0.5));
-        round_and_pack(R::select(odd, ch[3], ch[0]), R::select(odd, ch[4], ch[1]), R::select(odd, ch[5], ch[2]))
+        let (second, _) = checker_cell(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), R::splat(self.inv_scale));
+        let c = checker_color(second, V3::new(ch[0], ch[1], ch[2]), V3::new(ch[3], ch[4], ch[5]));
+        round_and_pack(c.x, c.y, c.z)
     }
 }
 

@@ -5,7 +5,7 @@
 
 use super::prepare::Surface;
 use super::{Node, Stats, Tracer};
-use crate::features::{checker_cell, LightBits, RayKind, Trail};
+use crate::features::{checker_cell, checker_color, LightBits, RayKind, Trail};
 use crate::scene::{light_id, MAX_OBJECTS};
 use crate::features::MISS_ID;
 use crate::shapes::{offset_origin, onto_plane, onto_sphere, onto_sphere_wide, sphere_point_error, WIDE_RADIUS};
@@ -166,8 +166,8 @@ impl Tracer {
         let base_a = lanes.vector::<R>(|s| s.color);
         // Most packets hit no textured surface: no checker, and no cells to hash.
         let (base, cells) = if textured.any() {
-            let (parity, cells) = checker_cell(local_p, inv_scale);
-            (base_a + (lanes.vector::<R>(|s| s.color2) - base_a) * parity, Some(cells))
+            let (second, cells) = checker_cell(local_p, inv_scale);
+            (checker_color(second, base_a, lanes.vector::<R>(|s| s.color2)), Some(cells))
         } else {
             (base_a, None)
         };
