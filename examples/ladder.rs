@@ -89,6 +89,7 @@ fn main() -> Result<(), String> {
     let configs: Vec<Config> = specs.iter().map(|s| parse(s)).collect::<Result<_, _>>()?;
     let (w, h) = size;
     let timeline = intro::builtin();
+    let song = raytro::audio::builtin();
     let times: Vec<f32> = (0..timeline.duration().floor() as u32).step_by(step).map(|s| s as f32 + 0.5).collect();
     let mut meters: Vec<Meter> = configs.iter().map(|_| Meter { ms: vec![], ratio: vec![], psnr: vec![], points: 0, glass: vec![] }).collect();
     let mut reference = vec![0u32; (w * h) as usize];
@@ -96,7 +97,7 @@ fn main() -> Result<(), String> {
     let mut inner = reference.clone();
     let mut upscaler = render::Upscaler::default();
     for &t in &times {
-        let m = timeline.eval(t);
+        let m = intro::moment(&timeline, &song, t);
         render::render_reference(&Frame::new(&m.scene, &m.texts, w, h), &Settings::default(), &mut reference);
         let mut best = vec![f64::INFINITY; configs.len()];
         for _ in 0..repeats {

@@ -250,9 +250,9 @@ impl Sound {
         }
     }
 
-    /// The music's pulse at intro time `t`, in [0, 1], for the picture's sync.
-    pub fn pulse(&self, t: f32) -> f32 {
-        get_arc(&self.song).pulse(t)
+    /// The song the picture follows (`intro::moment`): the latest good one.
+    pub fn song(&self) -> Arc<Song> {
+        get_arc(&self.song)
     }
 }
 

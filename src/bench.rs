@@ -14,6 +14,7 @@ use crate::engine::timeline::{Text, Timeline, MAX_TEXTS};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
 use crate::{audio, image, intro, render};
+use raytro_synth::Song;
 use std::fmt::Write as _;
 use std::time::Instant;
 
@@ -63,11 +64,11 @@ const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 /// The scene and texts of `config` at `t`.
 type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
 
-fn shown_at<'a>(timeline: &'a Timeline, config: &Config, t: f32) -> Shown<'a> {
+fn shown_at<'a>(timeline: &'a Timeline, song: &Song, config: &Config, t: f32) -> Shown<'a> {
     if config.thesis {
         (Scene::thesis(), List::new())
     } else {
-        let m = timeline.eval(t);
+        let m = intro::moment(timeline, song, t);
         (m.scene, m.texts)
     }
 }
@@ -210,6 +211,7 @@ impl SynthSpeed {
 /// Runs the bench, prints the table and writes the files.
 pub fn run(options: &Options) -> Result<(), String> {
     let timeline = intro::builtin();
+    let song = audio::builtin();
     let duration = timeline.duration();
     // One moment per second of the intro; the quick run takes every 11th.
     let step = if options.quick { 11 } else { 1 };
@@ -251,7 +253,7 @@ pub fn run(options: &Options) -> Result<(), String> {
         let mut reference = vec![0; (config.width * config.height) as usize];
         let mut buffer = reference.clone();
         for &t in &config.times {
-            let m = shown_at(&timeline, config, t);
+            let m = shown_at(&timeline, &song, config, t);
             render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
             for repeat in 0..repeats {
                 for tally in &mut tallies {

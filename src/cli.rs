@@ -27,7 +27,8 @@ PLAYER OPTIONS:
     --scale S           internal resolution: auto, or a fixed factor 0.1..1 [default: auto]
     --fps               show the frame rate in the title, print a summary on exit
     --timeline FILE     play FILE instead of the built-in timeline (reloaded on change)
-    --song FILE         play FILE instead of the built-in song (reloaded on change)
+    --song FILE         play FILE instead of the built-in song (reloaded on change);
+                        lights with a pulse follow its kick, also when muted
     --mute              no sound
     --threads N         render threads [default: all cores]
     -h, --help          print this help
@@ -51,7 +52,7 @@ RENDER OPTIONS:
     --timeline FILE, --song FILE, --threads N   as for the player
 
 SCENE OPTIONS:
-    --time T [default: 0], --timeline FILE
+    --time T [default: 0], --timeline FILE, --song FILE (lights with a pulse follow its kick)
 ";
 
 #[derive(Clone, Debug, PartialEq)]
@@ -120,6 +121,7 @@ pub struct Render {
 pub struct Scene {
     pub time: f32,
     pub timeline: Option<PathBuf>,
+    pub song: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -280,7 +282,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
 }
 
 fn parse_scene(p: &mut Parser) -> Result<Command, String> {
-    let mut s = Scene { time: 0.0, timeline: None };
+    let mut s = Scene { time: 0.0, timeline: None, song: None };
     let mut threads = None;
     while let Some(arg) = next_option(p)? {
         if common(&arg, p, &mut s.timeline, &mut threads)? {
@@ -289,6 +291,7 @@ fn parse_scene(p: &mut Parser) -> Result<Command, String> {
         match arg.as_str() {
             "-h" | "--help" => return Ok(Command::Help),
             "--time" => s.time = time(p, "--time")?,
+            "--song" => s.song = Some(song(p)?),
             other => return Err(unexpected(other)),
         }
     }

@@ -1,8 +1,10 @@
 //! The intro's timeline: the built-in one (checked at build time, compiled
 //! into the binary) or a file given with `--timeline`, watched for changes so
-//! a scene can be edited while it plays.
+//! a scene can be edited while it plays; and the moment the intro shows at
+//! `t`, its lights following the song.
 
-use raytro_engine::timeline::{Error, Timeline, MAX_SOURCE_BYTES};
+use raytro_engine::timeline::{Error, Moment, Timeline, MAX_SOURCE_BYTES};
+use raytro_synth::Song;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::time::SystemTime;
@@ -16,6 +18,14 @@ pub const BUILTIN: &str = include_str!("../assets/intro.timeline");
 /// on any error, so this cannot fail at run time.
 pub fn builtin() -> Timeline {
     Timeline::parse(BUILTIN).unwrap_or_else(|e| unreachable!("{}", describe(BUILTIN_PATH, BUILTIN.as_bytes(), &e)))
+}
+
+/// The moment the intro shows at `t`: the timeline's, with every light that
+/// has a `pulse` following `song`'s pulse track (its kick). The song is a pure
+/// function of `t`, so the frame still is, whether or not the sound plays:
+/// every path that shows a frame (player, `render`, `scene`, `bench`) comes here.
+pub fn moment<'a>(timeline: &'a Timeline, song: &Song, t: f32) -> Moment<'a> {
+    timeline.eval_synced(t, song.pulse(t))
 }
 
 /// `file:line:column: reason`, with the offending word quoted.

@@ -70,8 +70,9 @@ fn run() -> Result<(), Failure> {
         Command::Render(r) => render_command(&r),
         Command::Scene(s) => {
             let timeline = intro::Source::new(s.timeline).load().map_err(Failure::Input)?;
+            let song = audio::load_source(s.song.as_deref()).map_err(Failure::Input)?;
             check_time(&timeline, s.time, "--time")?;
-            let json = serde_json::to_string_pretty(&scene_json::scene_at(&timeline, s.time)).expect("JSON of plain values");
+            let json = serde_json::to_string_pretty(&scene_json::scene_at(&timeline, &song, s.time)).expect("JSON of plain values");
             print_out(&json)
         }
         Command::Bench(b) => {
@@ -116,7 +117,7 @@ fn render_command(r: &cli::Render) -> Result<(), Failure> {
     }
     let (w, h) = r.size;
     let frame_at = |t: f32, path: &Path| -> Result<(), Failure> {
-        let moment = timeline.eval(t);
+        let moment = intro::moment(&timeline, &song, t);
         let frame = Frame::new(&moment.scene, &moment.texts, w, h);
         let mut pixels = vec![0; (w * h) as usize];
         if r.reference {

@@ -8,7 +8,7 @@
 
 use crate::audio::{self, Sound};
 use crate::cli::{Play, Scale};
-use crate::intro::{Source, Watched};
+use crate::intro::{self, Source, Watched};
 use crate::render;
 use raytro_engine::frame::Frame;
 use raytro_engine::subdivision::Settings;
@@ -164,6 +164,8 @@ impl Clock {
 #[derive(Clone, Copy, PartialEq)]
 struct Shown {
     t: f32,
+    /// The song's pulse at `t`: a reloaded song may change the frame.
+    pulse: f32,
     width: u32,
     height: u32,
     /// Reload count of the timeline it was traced from.
@@ -296,9 +298,10 @@ impl<'a> Player<'a> {
         let scale = self.governor.scale();
         let (iw, ih) = internal_size(w, h, scale);
         let inner = &mut self.image[..iw as usize * ih as usize];
-        let wanted = Shown { t, width: iw, height: ih, generation: self.generation };
+        let song = self.sound.song();
+        let wanted = Shown { t, pulse: song.pulse(t), width: iw, height: ih, generation: self.generation };
         if self.shown != Some(wanted) {
-            let moment = self.timelines.current().eval(t);
+            let moment = intro::moment(self.timelines.current(), &song, t);
             let frame = Frame::new(&moment.scene, &moment.texts, iw, ih);
             let began = Instant::now();
             render::render(&frame, &self.settings, inner);

@@ -7,6 +7,7 @@ use raytro_engine::frame::Frame;
 use raytro_engine::subdivision::{Scratch, Settings};
 use raytro_engine::timeline::Timeline;
 use raytro_engine::tracer::Stats;
+use raytro_synth::Song;
 use rayon::prelude::*;
 use std::cell::RefCell;
 
@@ -47,9 +48,9 @@ fn bands(frame: &Frame, settings: &Settings, out: &mut [u32], f: impl Fn(u32, &m
         })
 }
 
-/// Renders the moment at `t` of `timeline` at `width × height` into a new image.
-pub fn render_at(timeline: &Timeline, t: f32, width: u32, height: u32, settings: &Settings) -> (Vec<u32>, Stats) {
-    let moment = timeline.eval(t);
+/// Renders the moment at `t` of `timeline` and `song` at `width × height` into a new image.
+pub fn render_at(timeline: &Timeline, song: &Song, t: f32, width: u32, height: u32, settings: &Settings) -> (Vec<u32>, Stats) {
+    let moment = crate::intro::moment(timeline, song, t);
     let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     let mut image = vec![0; (width * height) as usize];
     let stats = render(&frame, settings, &mut image);

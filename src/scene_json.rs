@@ -4,6 +4,7 @@
 use raytro_engine::glam::Vec3;
 use raytro_engine::scene::{light_id, plane_axes, Shape, Texture};
 use raytro_engine::timeline::Timeline;
+use raytro_synth::Song;
 use serde_json::{json, Value};
 
 /// Version of the schema; bumped on any incompatible change.
@@ -18,9 +19,9 @@ fn v(v: Vec3) -> Value {
     json!([num(v.x), num(v.y), num(v.z)])
 }
 
-/// The scene of `timeline` at `t`.
-pub fn scene_at(timeline: &Timeline, t: f32) -> Value {
-    let m = timeline.eval(t);
+/// The scene the intro shows at `t` (`intro::moment`).
+pub fn scene_at(timeline: &Timeline, song: &Song, t: f32) -> Value {
+    let m = crate::intro::moment(timeline, song, t);
     let s = &m.scene;
     let materials: Vec<Value> = s
         .materials

@@ -7,7 +7,7 @@ use raytro::engine::subdivision::{Rule, Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
 use raytro::engine::Isa;
-use raytro::{image, intro, render};
+use raytro::{audio, image, intro, render};
 
 const W: u32 = 640;
 const H: u32 = 360;
@@ -24,11 +24,11 @@ fn settings(square: u32, rule: Rule, isa: Isa) -> Settings {
 }
 
 fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {
-    render::render_at(t, time, W, H, s)
+    render::render_at(t, &audio::builtin(), time, W, H, s)
 }
 
 fn reference(t: &Timeline, time: f32) -> Vec<u32> {
-    let moment = t.eval(time);
+    let moment = intro::moment(t, &audio::builtin(), time);
     let frame = Frame::new(&moment.scene, &moment.texts, W, H);
     let mut out = vec![0; (W * H) as usize];
     render::render_reference(&frame, &Settings::default(), &mut out);
@@ -137,9 +137,10 @@ fn the_whole_intro_has_finite_colours_and_valid_pixels() {
     // unwritten, or written outside 0x00RRGGBB, has a non-zero top byte.
     const SENTINEL: u32 = 0xdead_beef;
     let mut img = vec![SENTINEL; (w * h) as usize];
+    let song = audio::builtin();
     let mut time = 0.0;
     while time <= t.duration() {
-        let moment = t.eval(time);
+        let moment = intro::moment(&t, &song, time);
         img.fill(SENTINEL);
         let stats = render::render(&Frame::new(&moment.scene, &moment.texts, w, h), &s, &mut img);
         assert_eq!(stats.non_finite, 0, "t = {time}: {} points had NaN or infinite colour", stats.non_finite);

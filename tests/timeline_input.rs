@@ -156,6 +156,12 @@ fn check_file(name: &str, src: &[u8], level: f32) -> Result<(), String> {
     check_outcome(&path, result, level)
 }
 
+/// The built-in song, parsed once: the JSON's lights follow its pulse.
+fn song() -> &'static raytro_synth::Song {
+    static SONG: std::sync::OnceLock<std::sync::Arc<raytro_synth::Song>> = std::sync::OnceLock::new();
+    SONG.get_or_init(raytro::audio::builtin)
+}
+
 /// The outcome of loading `path`, the scenes evaluated with the music at `level`.
 fn check_outcome(path: &Path, result: Result<Timeline, String>, level: f32) -> Result<(), String> {
     let timeline = match result {
@@ -168,7 +174,7 @@ fn check_outcome(path: &Path, result: Result<Timeline, String>, level: f32) -> R
         finite_moment(&timeline.eval(t)).map_err(|e| format!("t = {t}, no music: {e}"))?;
         // The JSON of a few of them.
         if i % 8 == 0
-            && let Some(at) = find_null(&scene_at(&timeline, t), "")
+            && let Some(at) = find_null(&scene_at(&timeline, song(), t), "")
         {
             return Err(format!("t = {t}: null at {at}"));
         }

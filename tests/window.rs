@@ -50,6 +50,18 @@ fn held_frame_matches_the_headless_render_and_keys_switch_fullscreen() {
 }
 
 #[test]
+fn a_held_kick_shows_the_flash_of_the_headless_render() {
+    // 60.05 s is on a kick, where a light flashes with the song's pulse
+    // (tests/sync.rs); a held frame is muted, and flashes all the same.
+    let dir = scratch("kick");
+    let Some(display) = display(&dir) else { return };
+    let mut app = display.launch(Path::new(RAYTRO), &["--hold", "60.05", "--size", "320x180"], &[]).unwrap();
+    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    assert_shows(&display, window, &dir, "60.05", (320, 180), "the held kick");
+    assert_escape_quits(&display, window, &mut app);
+}
+
+#[test]
 fn starts_fullscreen_and_w_returns_to_the_requested_size() {
     let dir = scratch("fullscreen");
     let Some(display) = display(&dir) else { return };

@@ -145,7 +145,8 @@ fn read_ppm(bytes: &[u8]) -> (Vec<u32>, u32, u32) {
 fn frames_through_the_64k_code_path_equal_the_players() {
     let exe = packed();
     let dir = scratch("frames-64k");
-    for (time, size) in [("3", (640u32, 360u32)), ("25", (480, 270)), ("47.5", (333, 77)), ("61", (640, 360))] {
+    // 60.05 s is on a kick: a light flashes with the song's pulse (tests/sync.rs).
+    for (time, size) in [("3", (640u32, 360u32)), ("25", (480, 270)), ("47.5", (333, 77)), ("60.05", (320, 180)), ("61", (640, 360))] {
         let mut c = Command::new(&exe);
         c.args(["--frame", time, &format!("{}x{}", size.0, size.1)]).env_remove("DISPLAY");
         let out = c.output().unwrap();

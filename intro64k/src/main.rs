@@ -79,9 +79,10 @@ fn timeline() -> &'static Timeline {
     }
 }
 
-/// Renders the moment at `t` at `width × height` into `out` on every core.
+/// Renders the moment at `t` at `width × height` into `out` on every core,
+/// its lights following the song's pulse, as the player's (`intro::moment`).
 fn render(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, t: f32, width: u32, height: u32, out: &mut [u32]) {
-    let moment = timeline.eval(t);
+    let moment = timeline.eval_synced(t, sound::SONG.pulse(t));
     let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     pool.render(&frame, settings, out);
 }

@@ -14,7 +14,7 @@ use raytro_synth::{to_i16, Song, Synth, RATE};
 
 /// The built-in song, `assets/intro.song` parsed by `build.rs`: no parser
 /// and no text in the executable.
-static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
+pub static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
 /// Frames rendered and written at a time.
 const CHUNK: usize = 1024;
 /// The device's buffer, as the player's.
