@@ -4,6 +4,7 @@
 //! presenter is read with `nm --print-size --demangle` and each symbol is
 //! charged to a part by its crate path (the presenter's sound module with
 //! the synthesiser and the sound output: what is inlined there is theirs);
+//! the built-in song, a static the build script parsed, is its own row;
 //! the timeline and song texts are found in the file by their contents; section bytes that no symbol covers go to rows by
 //! section (unnamed constants, unwind and dynamic-linking tables), and bytes
 //! in no section (headers, padding) to the last. Packed sizes of the
@@ -12,6 +13,7 @@
 
 use crate::elf;
 use std::collections::BTreeMap;
+use std::ops::Range;
 use std::path::Path;
 use std::process::Command;
 
@@ -41,7 +43,7 @@ impl Part {
             Part::Font => "font (raytro_engine::font)",
             Part::TimelineData => "timeline data (text)",
             Part::Sound => "sound (synth, pcm, 64k::sound)",
-            Part::SongData => "song data (text)",
+            Part::SongData => "song data (text or static)",
             Part::Presenter => "presenter (raytro_64k)",
             Part::Runtime => "core, libm, glam, C start-up",
             Part::UnnamedData => "unnamed constants",
@@ -74,6 +76,8 @@ pub fn part_of(symbol: &str) -> Part {
         "raytro_engine" if symbol.trim_start_matches('<').starts_with("raytro_engine::font::") => Part::Font,
         "raytro_engine" => Part::Engine,
         "raytro_synth" | "raytro_pcm" => Part::Sound,
+        // The song parsed at build time: data, not the synthesiser.
+        "raytro_64k" if symbol == "raytro_64k::sound::SONG" => Part::SongData,
         "raytro_64k" if symbol.trim_start_matches('<').starts_with("raytro_64k::sound::") => Part::Sound,
         // With LTO the presenter's `main` holds its inlined start-up code.
         "raytro_64k" => Part::Presenter,
@@ -151,11 +155,33 @@ pub fn measure(payload: &[u8], symbols: &Path, timelines: &[Vec<u8>], songs: &[V
         let unnamed = parts.entry(Part::UnnamedData).or_insert(0);
         let found = found.min(*unnamed);
         *unnamed -= found;
-        parts.insert(part, found);
+        *parts.entry(part).or_insert(0) += found;
     }
     *parts.entry(Part::Headers).or_insert(0) += payload.len().saturating_sub(in_sections);
     parts.retain(|_, n| *n > 0);
     Ok(parts)
+}
+
+/// The file bytes of the symbol `name` in `payload`, located on its
+/// unstripped twin `symbols` (same layout), if it is there.
+pub fn symbol_bytes(payload: &[u8], symbols: &Path, name: &str) -> Result<Option<Range<usize>>, String> {
+    let out = Command::new("nm")
+        .args(["--print-size", "--defined-only", "--demangle"])
+        .arg(symbols)
+        .output()
+        .map_err(|e| format!("cannot run nm (binutils): {e}"))?;
+    let found = String::from_utf8_lossy(&out.stdout).lines().find_map(|line| {
+        let f: Vec<&str> = line.splitn(4, ' ').collect();
+        (f.len() == 4 && f[3] == name).then(|| Some((u64::from_str_radix(f[0], 16).ok()?, u64::from_str_radix(f[1], 16).ok()?)))?
+    });
+    let Some((addr, size)) = found else { return Ok(None) };
+    Ok(elf::Elf::parse(payload)?.sections()?.into_iter().find_map(|s| {
+        let end = s.addr + s.file.len() as u64;
+        (s.addr != 0 && s.addr <= addr && addr + size <= end).then(|| {
+            let start = s.file.start + (addr - s.addr) as usize;
+            start..start + size as usize
+        })
+    }))
 }
 
 /// Thousands separators, as in the budget of 65,536.
@@ -173,11 +199,15 @@ pub fn grouped(n: usize) -> String {
 
 /// The table: unpacked and (estimated) packed bytes per part, the exact
 /// unpacker size and the total, which is the file's size.
-pub fn table(parts: &BTreeMap<Part, usize>, unpacked: usize, packed_payload: usize, file: usize) -> String {
+/// `measured` holds the parts whose packed size was measured, not estimated.
+pub fn table(parts: &BTreeMap<Part, usize>, measured: &BTreeMap<Part, usize>, unpacked: usize, packed_payload: usize, file: usize) -> String {
     let ratio = packed_payload as f64 / unpacked.max(1) as f64;
     let mut rows: Vec<(String, String, String)> = parts
         .iter()
-        .map(|(p, &n)| (p.label().to_string(), grouped(n), format!("~{}", grouped((n as f64 * ratio).round() as usize))))
+        .map(|(p, &n)| {
+            let packed = measured.get(p).map_or_else(|| format!("~{}", grouped((n as f64 * ratio).round() as usize)), |&m| format!("={}", grouped(m)));
+            (p.label().to_string(), grouped(n), packed)
+        })
         .collect();
     rows.push(("unpacker (stub, exact)".into(), "-".into(), grouped(file - packed_payload)));
     rows.push(("total".into(), grouped(unpacked), grouped(file)));
@@ -191,6 +221,9 @@ pub fn table(parts: &BTreeMap<Part, usize>, unpacked: usize, packed_payload: usi
         grouped(unpacked),
         grouped(packed_payload)
     );
+    if !measured.is_empty() {
+        s += "= measured: the packed payload less the same payload packed with that part's bytes zeroed\n";
+    }
     s
 }
 
@@ -207,6 +240,7 @@ mod tests {
         assert_eq!(part_of("raytro_synth::Synth::render"), Part::Sound);
         assert_eq!(part_of("raytro_pcm::Pcm::write"), Part::Sound);
         assert_eq!(part_of("raytro_64k::sound::writer"), Part::Sound);
+        assert_eq!(part_of("raytro_64k::sound::SONG"), Part::SongData);
         assert_eq!(part_of("<raytro_synth::dsp::Voice as core::clone::Clone>::clone"), Part::Sound);
         assert_eq!(part_of("<raytro_64k::x11::Window as core::ops::drop::Drop>::drop"), Part::Presenter);
         assert_eq!(part_of("main"), Part::Presenter);
@@ -240,7 +274,7 @@ mod tests {
         assert!(parts[&Part::Runtime] > 10_000, "{parts:?}");
         assert!(parts[&Part::DynamicLinking] > 100, "{parts:?}");
         assert!(parts[&Part::Unwind] > 1000, "{parts:?}");
-        let table = table(&parts, bytes.len(), bytes.len() / 4, bytes.len() / 4 + 1000);
+        let table = table(&parts, &BTreeMap::new(), bytes.len(), bytes.len() / 4, bytes.len() / 4 + 1000);
         assert!(table.contains("unpacker (stub, exact)") && table.contains(" 1,000\n"), "{table}");
     }
 }

@@ -127,7 +127,17 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
         // The dropped section headers were counted with the ELF headers.
         let dropped = payload.len() - image.len();
         parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
-        print!("{}", breakdown::table(&parts, image.len(), packed.data.len(), size));
+        // The song is a table of mostly zeros: the overall ratio would
+        // overstate it several times, so its packed cost is measured.
+        let mut measured = std::collections::BTreeMap::new();
+        if let Some(r) = breakdown::symbol_bytes(&payload, &symbols, "raytro_64k::sound::SONG")? {
+            let mut without = image.clone();
+            let n = without.len();
+            without[r.start.min(n)..r.end.min(n)].fill(0);
+            let less = pack::pack_with(&without, &packed.method)?;
+            measured.insert(breakdown::Part::SongData, packed.data.len().saturating_sub(less.data.len()));
+        }
+        print!("{}", breakdown::table(&parts, &measured, image.len(), packed.data.len(), size));
         println!("(the {} bytes of section headers after the segments are not packed)", breakdown::grouped(dropped));
     } else {
         println!("payload  {:>8} -> {:>8} bytes packed", breakdown::grouped(image.len()), breakdown::grouped(packed.data.len()));

@@ -124,7 +124,7 @@ fn code_range(payload: &[u8]) -> Result<Range<usize>, String> {
 }
 
 /// Applies `method`'s filter and compresses.
-fn pack_with(payload: &[u8], method: &Method) -> Result<Packed, String> {
+pub fn pack_with(payload: &[u8], method: &Method) -> Result<Packed, String> {
     let mut filtered = payload.to_vec();
     if let Some(r) = &method.branches {
         calls::encode(&mut filtered[r.clone()]);
