@@ -1,8 +1,11 @@
-//! Link arguments that shrink the executable, each measured in docs/64k.md,
-//! and the song parsed here into a Rust `static`, so that the executable
-//! carries no song parser and no song text.
+//! Link arguments that shrink the executable, each measured in docs/64k.md;
+//! the song parsed here into a Rust `static`, so that the executable
+//! carries no song parser and no song text; and the timeline without its
+//! comments and indentation (`minify.rs`).
 
 use std::fmt::Write as _;
+
+mod minify;
 
 fn main() {
     let dir = std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR");
@@ -14,6 +17,18 @@ fn main() {
     println!("cargo::rerun-if-changed=build.rs");
     println!("cargo::rerun-if-changed=no-unwind.ld");
     song(&dir);
+    timeline(&dir);
+}
+
+/// Writes `$OUT_DIR/intro.timeline`: `assets/intro.timeline`, minified.
+/// The presenter still parses it (and fails in one line if it does not).
+fn timeline(dir: &str) {
+    let path = format!("{dir}/../assets/intro.timeline");
+    println!("cargo::rerun-if-changed={path}");
+    println!("cargo::rerun-if-changed=minify.rs");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let out_dir = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
+    std::fs::write(format!("{out_dir}/intro.timeline"), minify::minify(&text)).expect("OUT_DIR is writable");
 }
 
 /// Writes `$OUT_DIR/song.rs`: `assets/intro.song` as a `Song` expression.

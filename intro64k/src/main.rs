@@ -27,8 +27,9 @@ use sys::Mem;
 use threads::Pool;
 use x11::Event;
 
-/// The built-in timeline, validated when the player is built.
-const INTRO: &str = include_str!("../../assets/intro.timeline");
+/// The built-in timeline, validated when the player is built, without its
+/// comments and indentation (build.rs, `minify.rs`): the same words.
+const INTRO: &str = include_str!(concat!(env!("OUT_DIR"), "/intro.timeline"));
 /// Window size at start, as the player's.
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 720;

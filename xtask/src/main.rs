@@ -12,6 +12,8 @@ mod pack;
 mod calls;
 #[path = "../../packer/stub/src/lzma.rs"]
 mod lzma;
+#[path = "../../intro64k/minify.rs"]
+mod minify;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -196,7 +198,12 @@ fn texts(root: &Path, extension: &str) -> Vec<Vec<u8>> {
             if path.is_dir() && !path.ends_with("target") {
                 dirs.push(path);
             } else if path.extension().is_some_and(|e| e == extension) {
-                texts.extend(std::fs::read(&path));
+                let Ok(text) = std::fs::read(&path) else { continue };
+                // The 64k build carries its timeline minified (intro64k/build.rs).
+                if extension == "timeline" {
+                    texts.push(minify::minify(&String::from_utf8_lossy(&text)).into_bytes());
+                }
+                texts.push(text);
             }
         }
     }
@@ -212,4 +219,25 @@ pub fn write_executable(path: &Path, bytes: &[u8]) -> Result<(), String> {
     std::fs::write(&tmp, bytes).map_err(err)?;
     std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o755)).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::minify::minify;
+    use raytro_engine::timeline::Timeline;
+
+    #[test]
+    fn the_minified_intro_is_the_same_timeline() {
+        let src = include_str!("../../assets/intro.timeline");
+        let small = minify(src);
+        let parse = |s: &str| Timeline::parse(s).unwrap_or_else(|e| panic!("line {}: {}", e.line, e.message));
+        assert_eq!(format!("{:?}", parse(&small)), format!("{:?}", parse(src)), "minifying changed the timeline");
+        assert!(small.len() * 10 < src.len() * 9, "{} of {} bytes: the comments are still there?", small.len(), src.len());
+    }
+
+    #[test]
+    fn words_are_cut_as_the_tokenizer_cuts_them() {
+        let src = "  # a comment\n\ttext \"a  # b\"  1\t 2 # c\n\n  x#y z\n\"p\"q\n\"open  end";
+        assert_eq!(minify(src), "text \"a  # b\" 1 2\nx\n\"p\" q\n\"open  end\n");
+    }
 }

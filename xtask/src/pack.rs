@@ -378,10 +378,11 @@ mod tests {
 
     #[test]
     fn branch_filter_helps_on_code() {
+        // The code alone: how much else the test binary holds varies.
         let elf = own_elf();
-        let code = code_range(&elf).unwrap();
-        let plain = pack_with(&elf, &Method { props: PROPS, search: Search::DEFAULT, branches: None }).unwrap();
-        let filtered = pack_with(&elf, &Method { props: PROPS, search: Search::DEFAULT, branches: Some(code) }).unwrap();
+        let code = elf[code_range(&elf).unwrap()].to_vec();
+        let plain = pack_with(&code, &Method { props: PROPS, search: Search::DEFAULT, branches: None }).unwrap();
+        let filtered = pack_with(&code, &Method { props: PROPS, search: Search::DEFAULT, branches: Some(0..code.len()) }).unwrap();
         assert!(filtered.data.len() * 100 < plain.data.len() * 99, "{} vs {}", filtered.data.len(), plain.data.len());
     }
 
