@@ -27,8 +27,9 @@ use sys::Mem;
 use threads::Pool;
 use x11::Event;
 
-/// The built-in timeline, validated when the player is built.
-const INTRO: &str = include_str!("../../assets/intro.timeline");
+/// The built-in timeline, validated when the player is built, without its
+/// comments and indentation (build.rs, `minify.rs`): the same words.
+const INTRO: &str = include_str!(concat!(env!("OUT_DIR"), "/intro.timeline"));
 /// Window size at start, as the player's.
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 720;
@@ -79,9 +80,10 @@ fn timeline() -> &'static Timeline {
     }
 }
 
-/// Renders the moment at `t` at `width × height` into `out` on every core.
+/// Renders the moment at `t` at `width × height` into `out` on every core,
+/// its lights following the song's pulse, as the player's (`intro::moment`).
 fn render(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, t: f32, width: u32, height: u32, out: &mut [u32]) {
-    let moment = timeline.eval(t);
+    let moment = timeline.eval_synced(t, sound::SONG.pulse(t));
     let frame = Frame::new(&moment.scene, &moment.texts, width, height);
     pool.render(&frame, settings, out);
 }

@@ -13,6 +13,8 @@ mod pack;
 mod calls;
 #[path = "../../packer/stub/src/lzma.rs"]
 mod lzma;
+#[path = "../../intro64k/minify.rs"]
+mod minify;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -131,7 +133,17 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
         // The dropped section headers were counted with the ELF headers.
         let dropped = payload.len() - image.len();
         parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
-        print!("{}", breakdown::table(&parts, image.len(), packed.data.len(), size));
+        // The song is a table of mostly zeros: the overall ratio would
+        // overstate it several times, so its packed cost is measured.
+        let mut measured = std::collections::BTreeMap::new();
+        if let Some(r) = breakdown::symbol_bytes(&payload, &symbols, "raytro_64k::sound::SONG")? {
+            let mut without = image.clone();
+            let n = without.len();
+            without[r.start.min(n)..r.end.min(n)].fill(0);
+            let less = pack::pack_with(&without, &packed.method)?;
+            measured.insert(breakdown::Part::SongData, packed.data.len().saturating_sub(less.data.len()));
+        }
+        print!("{}", breakdown::table(&parts, &measured, image.len(), packed.data.len(), size));
         println!("(the {} bytes of section headers after the segments are not packed)", breakdown::grouped(dropped));
     } else {
         println!("payload  {:>8} -> {:>8} bytes packed", breakdown::grouped(image.len()), breakdown::grouped(packed.data.len()));
@@ -234,7 +246,12 @@ fn texts(root: &Path, extension: &str) -> Vec<Vec<u8>> {
             if path.is_dir() && !path.ends_with("target") {
                 dirs.push(path);
             } else if path.extension().is_some_and(|e| e == extension) {
-                texts.extend(std::fs::read(&path));
+                let Ok(text) = std::fs::read(&path) else { continue };
+                // The 64k build carries its timeline minified (intro64k/build.rs).
+                if extension == "timeline" {
+                    texts.push(minify::minify(&String::from_utf8_lossy(&text)).into_bytes());
+                }
+                texts.push(text);
             }
         }
     }
@@ -250,4 +267,25 @@ pub fn write_executable(path: &Path, bytes: &[u8]) -> Result<(), String> {
     std::fs::write(&tmp, bytes).map_err(err)?;
     std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o755)).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::minify::minify;
+    use raytro_engine::timeline::Timeline;
+
+    #[test]
+    fn the_minified_intro_is_the_same_timeline() {
+        let src = include_str!("../../assets/intro.timeline");
+        let small = minify(src);
+        let parse = |s: &str| Timeline::parse(s).unwrap_or_else(|e| panic!("line {}: {}", e.line, e.message));
+        assert_eq!(format!("{:?}", parse(&small)), format!("{:?}", parse(src)), "minifying changed the timeline");
+        assert!(small.len() * 10 < src.len() * 9, "{} of {} bytes: the comments are still there?", small.len(), src.len());
+    }
+
+    #[test]
+    fn words_are_cut_as_the_tokenizer_cuts_them() {
+        let src = "  # a comment\n\ttext \"a  # b\"  1\t 2 # c\n\n  x#y z\n\"p\"q\n\"open  end";
+        assert_eq!(minify(src), "text \"a  # b\" 1 2\nx\n\"p\" q\n\"open  end\n");
+    }
 }
