@@ -54,8 +54,7 @@ fn a_held_kick_shows_the_flash_of_the_headless_render() {
     // (tests/sync.rs); a held frame is muted, and flashes all the same.
     let dir = scratch("kick");
     let Some(display) = display(&dir) else { return };
-    let mut app = display.launch(Path::new(RAYTRO), &["--hold", "60.05", "--size", "320x180"], &[]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--hold", "60.05", "--size", "320x180"], &[]);
     assert_shows(&display, window, &dir, "60.05", (320, 180), "the held kick");
     assert_escape_quits(&display, window, &mut app);
 }
