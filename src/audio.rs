@@ -15,7 +15,7 @@ use raytro_pcm::Pcm;
 use raytro_synth::{to_i16, Error, Song, Synth, RATE};
 use std::mem::MaybeUninit;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU64, AtomicU8, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
@@ -149,6 +149,8 @@ struct Shared {
     state: AtomicU8,
     /// The sound: intro time the device has played (unwrapped) at an instant.
     heard: Mutex<Option<(f64, Instant)>>,
+    /// Times the device ran dry so far.
+    underruns: AtomicU32,
 }
 
 /// The writer has not played yet: the picture waits.
@@ -250,6 +252,13 @@ impl Sound {
         }
     }
 
+    /// How often the sound device has run dry, once sound has played
+    /// (None when muted or silent): each is a gap the listener heard.
+    pub fn underruns(&self) -> Option<u32> {
+        let shared = self.shared.as_ref().filter(|_| self.plays)?;
+        (shared.state.load(Relaxed) == PLAYING).then(|| shared.underruns.load(Relaxed))
+    }
+
     /// The song the picture follows (`intro::moment`): the latest good one.
     pub fn song(&self) -> Arc<Song> {
         get_arc(&self.song)
@@ -283,6 +292,7 @@ impl Shared {
             start: Mutex::new(None),
             state: AtomicU8::new(WAITING),
             heard: Mutex::new(None),
+            underruns: AtomicU32::new(0),
         }
     }
 
@@ -393,7 +403,9 @@ fn play(shared: &Shared) {
             std::thread::sleep(Duration::from_millis(1));
             continue;
         }
-        if let Err(e) = pcm.write(chunk) {
+        let wrote = pcm.write(chunk);
+        shared.underruns.store(pcm.underruns(), Relaxed);
+        if let Err(e) = wrote {
             return silent(shared, e);
         }
         written += n as u64;

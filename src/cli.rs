@@ -26,6 +26,7 @@ PLAYER OPTIONS:
     --square N          adaptive square size, 1 traces every pixel [default: 8]
     --scale S           internal resolution: auto, or a fixed factor 0.1..1 [default: auto]
     --fps               show the frame rate in the title, print a summary on exit
+                        (and, with sound, how often the sound device ran dry)
     --timeline FILE     play FILE instead of the built-in timeline (reloaded on change)
     --song FILE         play FILE instead of the built-in song (reloaded on change);
                         lights with a pulse follow its kick, also when muted

@@ -62,6 +62,9 @@ pub fn run(args: &Play, source: Source, timeline: Timeline, song: Arc<Song>) -> 
     ran.map_err(|e| one_line(format!("the window's event loop failed: {e}")))?;
     if args.fps {
         eprintln!("{}", player.meter.summary(Instant::now()));
+        if let Some(n) = player.sound.underruns() {
+            eprintln!("sound: {n} underrun{}", if n == 1 { "" } else { "s" });
+        }
     }
     Ok(())
 }

@@ -24,6 +24,8 @@ const STREAM_PLAYBACK: c_int = 0;
 const FORMAT_S16_LE: c_int = 2;
 const ACCESS_RW_INTERLEAVED: c_int = 3;
 const EAGAIN: c_long = 11;
+/// What a write returns once the device has run dry (an underrun).
+const EPIPE: c_long = 32;
 
 /// libasound's error hook. It is variadic in C (`fmt, ...`); the handler
 /// below takes only the fixed arguments, which on the System V ABI arrive in
@@ -106,6 +108,7 @@ impl Error {
 pub struct Pcm {
     alsa: Alsa,
     handle: *mut c_void,
+    underruns: u32,
 }
 
 // SAFETY: the handle is used from one thread at a time (it moves with `Pcm`).
@@ -132,7 +135,7 @@ impl Pcm {
                 return Err(Error::Refused(reason(&alsa, e)));
             }
         }
-        Ok(Pcm { alsa, handle })
+        Ok(Pcm { alsa, handle, underruns: 0 })
     }
 
     /// Writes all of `frames`, waiting while the device's buffer is full; an
@@ -144,6 +147,9 @@ impl Pcm {
             if n >= 0 {
                 frames = &frames[(n as usize).min(frames.len())..];
             } else if n != -EAGAIN {
+                if n == -EPIPE {
+                    self.underruns += 1;
+                }
                 // SAFETY: as above; `silent` = 1 keeps recovery off stderr.
                 let e = unsafe { (self.alsa.snd_pcm_recover)(self.handle, n as c_int, 1) };
                 if e < 0 {
@@ -152,6 +158,11 @@ impl Pcm {
             }
         }
         Ok(())
+    }
+
+    /// How many times the device has run dry (and been restarted) so far.
+    pub fn underruns(&self) -> u32 {
+        self.underruns
     }
 
     /// Frames written but not yet heard (0 when the device cannot say, or
