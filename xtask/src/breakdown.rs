@@ -39,7 +39,7 @@ pub enum Part {
 impl Part {
     fn label(self) -> &'static str {
         match self {
-            Part::Engine => "engine (raytro_engine)",
+            Part::Engine => "engine (raytro_engine, lex)",
             Part::Font => "font (raytro_engine::font)",
             Part::TimelineData => "timeline data (text)",
             Part::Sound => "sound (synth, pcm, 64k::sound)",
@@ -74,7 +74,8 @@ fn crate_of(symbol: &str) -> &str {
 pub fn part_of(symbol: &str) -> Part {
     match crate_of(symbol) {
         "raytro_engine" if symbol.trim_start_matches('<').starts_with("raytro_engine::font::") => Part::Font,
-        "raytro_engine" => Part::Engine,
+        // The number lexer is the timeline parser's.
+        "raytro_engine" | "raytro_lex" => Part::Engine,
         "raytro_synth" | "raytro_pcm" => Part::Sound,
         // The song parsed at build time: data, not the synthesiser.
         "raytro_64k" if symbol == "raytro_64k::sound::SONG" => Part::SongData,
@@ -237,6 +238,7 @@ mod tests {
         assert_eq!(part_of("raytro_engine::font::GLYPHS"), Part::Font);
         assert_eq!(part_of("<raytro_engine::timeline::Timeline as core::fmt::Debug>::fmt"), Part::Engine);
         assert_eq!(part_of("raytro_64k::present"), Part::Presenter);
+        assert_eq!(part_of("raytro_lex::decimal"), Part::Engine);
         assert_eq!(part_of("raytro_synth::Synth::render"), Part::Sound);
         assert_eq!(part_of("raytro_pcm::Pcm::write"), Part::Sound);
         assert_eq!(part_of("raytro_64k::sound::writer"), Part::Sound);
@@ -267,7 +269,7 @@ mod tests {
         let bytes = std::fs::read(&exe).unwrap();
         let needle = b"parts_add_up_to_the_file".to_vec();
         let song = b"symbols_go_to_their_crate".to_vec();
-        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()], &[song.clone()]).unwrap();
+        let parts = measure(&bytes, &exe, &[needle.clone(), b"not in the file \x01\x02".to_vec()], std::slice::from_ref(&song)).unwrap();
         assert_eq!(parts.values().sum::<usize>(), bytes.len());
         assert_eq!(parts[&Part::TimelineData], needle.len());
         assert_eq!(parts[&Part::SongData], song.len());
