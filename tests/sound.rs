@@ -5,8 +5,12 @@
 //! from `--start` (where the picture waits for the sound) to the intro's end
 //! (or round a loop), no frame missing, repeated or changed. Without a sound
 //! device, or without libasound, a program plays silent, says so in one line
-//! and exits 0 at the end; `--mute` and `--hold` play nothing. Where Xvfb is
-//! not installed these tests say SKIPPED.
+//! and exits 0 at the end; `--mute` and `--hold` play nothing. Those plugins
+//! take sound as fast as it comes, so they never run dry: a stand-in
+//! libasound that plays in real time (support/fake_alsa.c) shows the player
+//! keeping its device fed while frames render on every core, and counting an
+//! underrun it is made to cause. Where Xvfb is not installed these tests say
+//! SKIPPED.
 
 mod support;
 
@@ -136,6 +140,61 @@ fn player_plays_the_soundtrack_unbroken_to_the_end() {
     assert_eq!(stderr, "", "a run with sound prints nothing");
     // The picture waits at its first moment, --start, until the sound is there.
     assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.1, "the player");
+}
+
+/// A libasound that plays in real time and can run dry (support/fake_alsa.c),
+/// built with the C compiler the build needs anyway; the directory to put
+/// first on `LD_LIBRARY_PATH`.
+fn real_time_device(dir: &Path) -> PathBuf {
+    let lib = dir.join("real-time-alsa");
+    std::fs::create_dir_all(&lib).unwrap();
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/fake_alsa.c");
+    let out = Command::new("cc").args(["-shared", "-fPIC", "-O2", "-o"]).arg(lib.join("libasound.so.2")).arg(&source).output();
+    let out = out.unwrap_or_else(|e| panic!("cannot run cc: {e}"));
+    assert!(out.status.success(), "cc {}: {}", source.display(), String::from_utf8_lossy(&out.stderr));
+    lib
+}
+
+/// Plays the last [`TAIL`] seconds at full resolution on the real-time
+/// device, with `--fps`; its stderr and what the device played.
+fn play_on_real_time_device(dir: &Path, display: &x11::Display, stall: Option<u32>) -> (String, Vec<Frame>) {
+    let lib = real_time_device(dir);
+    let capture = dir.join("capture.raw");
+    let start = (duration() - TAIL).to_string();
+    let stall = stall.map(|s| s.to_string());
+    let mut env = vec![("LD_LIBRARY_PATH", lib.to_str().unwrap()), ("RAYTRO_FAKE_ALSA_OUT", capture.to_str().unwrap())];
+    if let Some(s) = &stall {
+        env.push(("RAYTRO_FAKE_ALSA_STALL", s));
+    }
+    let args = ["--start", &start, "--size", "960x540", "--scale", "1", "--fps"];
+    let stderr = run_to_end(display, Path::new(RAYTRO), &args, &env);
+    (stderr, raw(&std::fs::read(&capture).unwrap()))
+}
+
+#[test]
+fn on_a_real_time_device_the_player_never_runs_dry() {
+    let _turn = turn();
+    let dir = scratch("sound-real-time");
+    let Some(display) = display(&dir) else { return };
+    let track = soundtrack(&dir);
+    let (stderr, capture) = play_on_real_time_device(&dir, &display, None);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 2, "the --fps summary and the sound's line: {stderr}");
+    assert_eq!(lines[1], "sound: 0 underruns", "while frames render on every core");
+    assert_plays_to_the_end(&track, &capture, duration() - TAIL, 0.1, "the player on a real-time device");
+}
+
+#[test]
+fn an_underrun_is_counted_and_the_sound_goes_on_unbroken() {
+    let _turn = turn();
+    let dir = scratch("sound-underrun");
+    let Some(display) = display(&dir) else { return };
+    let track = soundtrack(&dir);
+    // One write a second in waits 0.4 s, four times the device's buffer.
+    let (stderr, capture) = play_on_real_time_device(&dir, &display, Some(RATE));
+    assert_eq!(stderr.lines().last(), Some("sound: 1 underrun"), "{stderr}");
+    // The gap is silence in time, not lost music: the rest follows on.
+    assert_plays_to_the_end(&track, &capture, duration() - TAIL, 0.1, "the player after an underrun");
 }
 
 #[test]
