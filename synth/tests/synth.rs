@@ -1,6 +1,7 @@
 //! The synthesiser's sound: pitch, envelopes, the filter, and that random
 //! patches stay finite and within full scale.
 
+use raytro_engine::test_support::Rng;
 use raytro_synth::{RATE, Song, Synth};
 
 fn parse(src: &str) -> Song {
@@ -217,25 +218,20 @@ fn the_high_pass_filter_and_resonance_shape_the_response() {
     }
 }
 
-/// A small seeded generator (xorshift64*).
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
+/// The project's seeded generator (the engine's test support), with the
+/// two draws these tests need.
+trait Draws {
     /// 10^u for u uniform in [lo, hi]: many magnitudes.
+    fn magnitude(&mut self, lo: f64, hi: f64) -> f64;
+    fn pick<'a>(&mut self, of: &[&'a str]) -> &'a str;
+}
+
+impl Draws for Rng {
     fn magnitude(&mut self, lo: f64, hi: f64) -> f64 {
         10f64.powf(self.range(lo, hi))
     }
     fn pick<'a>(&mut self, of: &[&'a str]) -> &'a str {
-        of[(self.next() * of.len() as f64) as usize % of.len()]
+        of[(self.unit() * of.len() as f64) as usize % of.len()]
     }
 }
 
@@ -286,7 +282,7 @@ fn random_patches_never_give_nan_or_exceed_full_scale() {
             );
         }
         for p in 0..3 {
-            let lanes = 1 + (rng.next() * 4.0) as usize % 4;
+            let lanes = 1 + (rng.unit() * 4.0) as usize % 4;
             src += &format!("pattern a{p}\n");
             for _ in 0..lanes {
                 let lane: Vec<&str> = (0..16).map(|_| rng.pick(&steps)).collect();
