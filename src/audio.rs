@@ -358,10 +358,6 @@ fn watch_song(path: &Path, songs: &Mutex<Arc<Song>>, shared: &Shared, play: bool
 /// until the end (or forever when looping) or until stopped. Without a
 /// device it says so in one line and returns: the picture goes on alone.
 fn play(shared: &Shared) {
-    let mut pcm = match Pcm::open(RATE, LATENCY_US) {
-        Ok(pcm) => pcm,
-        Err(e) => return silent(shared, e),
-    };
     let wrap = |frame: u64| {
         let end = shared.end.load(Relaxed);
         if shared.looped { frame % end } else { frame }
@@ -379,6 +375,12 @@ fn play(shared: &Shared) {
             }
         }
         std::thread::sleep(Duration::from_millis(2));
+    };
+    // The device is opened only once the picture runs: a player that fails
+    // before it shows a frame (a display it cannot draw to) says one line.
+    let mut pcm = match Pcm::open(RATE, LATENCY_US) {
+        Ok(pcm) => pcm,
+        Err(e) => return silent(shared, e),
     };
     let began = Instant::now();
     let mut written = 0u64;

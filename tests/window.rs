@@ -193,7 +193,11 @@ fn keys_held_at_launch_do_nothing() {
 fn a_16_bit_display_is_one_plain_line() {
     let dir = scratch("depth16");
     let Some(display) = display_at_depth(&dir, 16) else { return };
-    let mut app = display.launch(Path::new(RAYTRO), &["--mute", "--size", "320x180"], &[]).unwrap();
+    // And no sound device either: the failure to draw comes first, alone.
+    let home = dir.join("home");
+    std::fs::create_dir_all(&home).unwrap();
+    std::fs::write(home.join(".asoundrc"), "pcm.!default { type no_such_plugin }\n").unwrap();
+    let mut app = display.launch(Path::new(RAYTRO), &["--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
     let status = app.wait_exit(PATIENCE).expect("the player neither played nor quit on a 16-bit display");
     let stderr = app.stderr();
     assert_eq!(status.code(), Some(1), "{status}; stderr: {stderr}");
