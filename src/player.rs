@@ -417,6 +417,10 @@ impl ApplicationHandler for Player<'_> {
         let mut wake = if self.args.hold.is_some() {
             None
         } else {
+            // No window yet (or it failed): the intro, and its sound, have not started.
+            if self.view.is_none() {
+                return;
+            }
             if self.tick(event_loop, now).is_none() {
                 return;
             }
