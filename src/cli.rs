@@ -29,8 +29,10 @@ PLAYER OPTIONS:
     --scale S           auto (quality rungs, then resolution), or a fixed factor
                         0.1..1 at full quality [default: auto]
     --fps               show the frame rate in the title, print a summary on exit
+                        (and, with sound, how often the sound device ran dry)
     --timeline FILE     play FILE instead of the built-in timeline (reloaded on change)
-    --song FILE         play FILE instead of the built-in song (reloaded on change)
+    --song FILE         play FILE instead of the built-in song (reloaded on change);
+                        lights with a pulse follow its kick, also when muted
     --mute              no sound
     --threads N         render threads [default: all cores]
     -h, --help          print this help
@@ -65,7 +67,7 @@ BENCH --shown OPTIONS (the intro replayed in real time as the player plays it):
     --out DIR           where the table, CSV and chart go [default: target/bench-shown]
 
 SCENE OPTIONS:
-    --time T [default: 0], --timeline FILE
+    --time T [default: 0], --timeline FILE, --song FILE (lights with a pulse follow its kick)
 ";
 
 #[derive(Clone, Debug, PartialEq)]
@@ -134,6 +136,7 @@ pub struct Render {
 pub struct Scene {
     pub time: f32,
     pub timeline: Option<PathBuf>,
+    pub song: Option<PathBuf>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -304,7 +307,7 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
 }
 
 fn parse_scene(p: &mut Parser) -> Result<Command, String> {
-    let mut s = Scene { time: 0.0, timeline: None };
+    let mut s = Scene { time: 0.0, timeline: None, song: None };
     let mut threads = None;
     while let Some(arg) = next_option(p)? {
         if common(&arg, p, &mut s.timeline, &mut threads)? {
@@ -313,6 +316,7 @@ fn parse_scene(p: &mut Parser) -> Result<Command, String> {
         match arg.as_str() {
             "-h" | "--help" => return Ok(Command::Help),
             "--time" => s.time = time(p, "--time")?,
+            "--song" => s.song = Some(song(p)?),
             other => return Err(unexpected(other)),
         }
     }

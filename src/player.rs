@@ -9,7 +9,7 @@
 
 use crate::audio::{self, Sound};
 use crate::cli::{Play, Scale};
-use crate::intro::{Source, Watched};
+use crate::intro::{self, Source, Watched};
 use crate::render;
 use raytro_engine::frame::Frame;
 use raytro_engine::governor::{internal_size, Governor, Step};
@@ -64,6 +64,9 @@ pub fn run(args: &Play, source: Source, timeline: Timeline, song: Arc<Song>) -> 
     ran.map_err(|e| one_line(format!("the window's event loop failed: {e}")))?;
     if args.fps {
         eprintln!("{}", player.meter.summary(Instant::now()));
+        if let Some(n) = player.sound.underruns() {
+            eprintln!("sound: {n} underrun{}", if n == 1 { "" } else { "s" });
+        }
     }
     Ok(())
 }
@@ -166,6 +169,8 @@ impl Clock {
 #[derive(Clone, Copy, PartialEq)]
 struct Shown {
     t: f32,
+    /// The song's pulse at `t`: a reloaded song may change the frame.
+    pulse: f32,
     width: u32,
     height: u32,
     rung: u32,
@@ -301,9 +306,10 @@ impl<'a> Player<'a> {
         let scale = step.scale;
         let (iw, ih) = internal_size(w, h, scale);
         let inner = &mut self.image[..iw as usize * ih as usize];
-        let wanted = Shown { t, width: iw, height: ih, rung: step.rung, generation: self.generation };
+        let song = self.sound.song();
+        let wanted = Shown { t, pulse: song.pulse(t), width: iw, height: ih, rung: step.rung, generation: self.generation };
         if self.shown != Some(wanted) {
-            let moment = self.timelines.current().eval(t);
+            let moment = intro::moment(self.timelines.current(), &song, t);
             let frame = Frame::new(&moment.scene, &moment.texts, iw, ih);
             let began = Instant::now();
             render::render(&frame, &step.settings(&self.settings), inner);
@@ -416,6 +422,10 @@ impl ApplicationHandler for Player<'_> {
         let mut wake = if self.args.hold.is_some() {
             None
         } else {
+            // No window yet (or it failed): the intro, and its sound, have not started.
+            if self.view.is_none() {
+                return;
+            }
             if self.tick(event_loop, now).is_none() {
                 return;
             }

@@ -1,8 +1,8 @@
 //! `raytro bench --shown`: the error of the frames a viewer is shown. Replays
 //! the intro as the player does at a window size and refresh rate, on this
 //! machine, with real timings: the intro clock is the wall clock, frames are
-//! paced at the refresh rate, each one's internal scale comes from the same
-//! governor, and it is rendered and up-scaled by the same code. A fixed
+//! paced at the refresh rate, each one's rung and internal scale come from the
+//! same governor, and it is rendered and up-scaled by the same code. A fixed
 //! sample of the shown frames (the first after each sample time) is compared,
 //! after the timed replay, with the per-pixel reference of the same moment.
 //! The sampled frames are rendered again for that: a frame is a pure function
@@ -12,7 +12,8 @@ use crate::engine::frame::Frame;
 use crate::engine::governor::{internal_size, Governor, Step, Steps};
 use crate::engine::subdivision::{Settings, LADDER};
 use crate::engine::timeline::Timeline;
-use crate::{bench, image, intro, render};
+use crate::{audio, bench, image, intro, render};
+use raytro_synth::Song;
 use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -104,7 +105,7 @@ fn config_name(c: Config) -> String {
 
 /// Replays `spans` of the intro at `size` and `rate` with `config`; the
 /// frames shown, and the sample kept every `step` seconds.
-fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32), rate: f32, config: Config) -> Replay {
+fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, size: (u32, u32), rate: f32, config: Config) -> Replay {
     let (w, h) = size;
     let settings = Settings { square: config.square, ..Settings::default() };
     let period = Duration::from_secs_f32(1.0 / rate);
@@ -139,7 +140,7 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
             let (iw, ih) = internal_size(w, h, chosen.scale);
             let buffer = &mut inner[..(iw * ih) as usize];
             let began = Instant::now();
-            let moment = timeline.eval(t);
+            let moment = intro::moment(timeline, song, t);
             render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &chosen.settings(&settings), buffer);
             let rendered = Instant::now();
             governor.observe((rendered - began).as_secs_f32());
@@ -163,11 +164,11 @@ fn replay(timeline: &Timeline, spans: &[(f32, f32)], step: f32, size: (u32, u32)
 }
 
 /// The frame shown at `sample`, rendered again, against the reference.
-fn measure(timeline: &Timeline, size: (u32, u32), sample: &mut Sample, reference: &[u32], with_flip: bool) {
+fn measure(timeline: &Timeline, song: &Song, size: (u32, u32), sample: &mut Sample, reference: &[u32], with_flip: bool) {
     let (w, h) = size;
     let settings = sample.step.settings(&Settings { square: sample.square, ..Settings::default() });
     let (iw, ih) = internal_size(w, h, sample.step.scale);
-    let (inner, _) = render::render_at(timeline, sample.t, iw, ih, &settings);
+    let (inner, _) = render::render_at(timeline, song, sample.t, iw, ih, &settings);
     let mut shown = vec![0; (w * h) as usize];
     render::upscale(&inner, iw, ih, &mut shown, w, h);
     sample.psnr = image::compare(&shown, reference).psnr;
@@ -180,6 +181,7 @@ fn measure(timeline: &Timeline, size: (u32, u32), sample: &mut Sample, reference
 /// writes the table, the CSV and the chart.
 pub fn run(options: &Options) -> Result<(), String> {
     let timeline = intro::builtin();
+    let song = audio::builtin();
     let duration = timeline.duration();
     let (spans, step): (Vec<(f32, f32)>, f32) =
         if options.quick { (QUICK_SPANS.to_vec(), QUICK_SAMPLE_STEP) } else { (vec![(0.0, duration)], SAMPLE_STEP) };
@@ -188,12 +190,12 @@ pub fn run(options: &Options) -> Result<(), String> {
     let mut replays = Vec::new();
     for &size in &options.sizes {
         for &config in &options.configs {
-            let mut r = replay(&timeline, &spans, step, size, options.rate, config);
+            let mut r = replay(&timeline, &song, &spans, step, size, options.rate, config);
             let mut reference = vec![0; (size.0 * size.1) as usize];
             for s in &mut r.samples {
-                let moment = timeline.eval(s.t);
+                let moment = intro::moment(&timeline, &song, s.t);
                 render::render_reference(&Frame::new(&moment.scene, &moment.texts, size.0, size.1), &Settings::default(), &mut reference);
-                measure(&timeline, size, s, &reference, with_flip);
+                measure(&timeline, &song, size, s, &reference, with_flip);
             }
             let (mean, worst, p5) = r.psnr();
             println!("shown {}x{} @{} Hz: {:.1} fps, PSNR mean {:.1} dB, worst {:.1} dB  [{}: 5th percentile {:.1} dB, mean rung {:.1}, mean scale {:.2}, {:.1}% over budget]",

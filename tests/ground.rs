@@ -87,17 +87,17 @@ impl Reference {
                 Shape::Plane { .. } => unreachable!("spheres only"),
             })
             .collect();
-        Reference { scene: scene.clone(), spheres }
+        Reference { scene: *scene, spheres }
     }
 
     /// Closest sphere hit (index, distance) or light (None, distance).
     fn closest(&self, o: DVec3, d: DVec3) -> Option<(Option<usize>, f64)> {
         let mut best: Option<(Option<usize>, f64)> = None;
         let mut take = |id, t: Option<f64>| {
-            if let Some(t) = t {
-                if best.is_none_or(|(_, b)| t < b) {
-                    best = Some((id, t));
-                }
+            if let Some(t) = t
+                && best.is_none_or(|(_, b)| t < b)
+            {
+                best = Some((id, t));
             }
         };
         for (i, (c, r, _)) in self.spheres.iter().enumerate() {
@@ -128,7 +128,7 @@ impl Reference {
                 let local = (p - c) * inv;
                 let sum = local.x.floor() + local.y.floor() + local.z.floor();
                 let parity = sum - (sum * 0.5).floor() * 2.0;
-                m.color.as_dvec3() + (m.color2.as_dvec3() - m.color.as_dvec3()) * parity
+                if parity > 0.5 { m.color2.as_dvec3() } else { m.color.as_dvec3() }
             }
             Texture::Plain => m.color.as_dvec3(),
         };

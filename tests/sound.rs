@@ -5,18 +5,22 @@
 //! from `--start` (where the picture waits for the sound) to the intro's end
 //! (or round a loop), no frame missing, repeated or changed. Without a sound
 //! device, or without libasound, a program plays silent, says so in one line
-//! and exits 0 at the end; `--mute` and `--hold` play nothing. Where Xvfb is
-//! not installed these tests say SKIPPED.
+//! and exits 0 at the end; `--mute` and `--hold` play nothing. Those plugins
+//! take sound as fast as it comes, so they never run dry: a stand-in
+//! libasound that plays in real time (support/fake_alsa.c) shows the player
+//! keeping its device fed while frames render on every core, and counting an
+//! underrun it is made to cause. Where Xvfb is not installed these tests say
+//! SKIPPED.
 
 mod support;
 
 use raytro_synth::RATE;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use support::frames::{display, scratch, PATIENCE};
+use support::frames::assert_escape_quits;
+use support::launch::{display, open, packed, run_to_end, scratch, skip, PATIENCE, RAYTRO};
 use support::x11;
 
-const RAYTRO: &str = env!("CARGO_BIN_EXE_raytro");
 /// Seconds of the intro the playing tests hear: the last ones.
 const TAIL: f32 = 3.0;
 
@@ -132,12 +136,65 @@ fn player_plays_the_soundtrack_unbroken_to_the_end() {
     let start = duration() - TAIL;
     // Full resolution at a large size: frames keep every core busy.
     let args = ["--start", &start.to_string(), "--size", "960x540", "--scale", "1"];
-    let mut app = display.launch(Path::new(RAYTRO), &args, &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    assert_eq!(app.stderr(), "", "a run with sound prints nothing");
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &args, &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "a run with sound prints nothing");
     // The picture waits at its first moment, --start, until the sound is there.
     assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.1, "the player");
+}
+
+/// A libasound that plays in real time and can run dry (support/fake_alsa.c),
+/// built with the C compiler the build needs anyway; the directory to put
+/// first on `LD_LIBRARY_PATH`.
+fn real_time_device(dir: &Path) -> PathBuf {
+    let lib = dir.join("real-time-alsa");
+    std::fs::create_dir_all(&lib).unwrap();
+    let source = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support/fake_alsa.c");
+    let out = Command::new("cc").args(["-shared", "-fPIC", "-O2", "-o"]).arg(lib.join("libasound.so.2")).arg(&source).output();
+    let out = out.unwrap_or_else(|e| panic!("cannot run cc: {e}"));
+    assert!(out.status.success(), "cc {}: {}", source.display(), String::from_utf8_lossy(&out.stderr));
+    lib
+}
+
+/// Plays the last [`TAIL`] seconds at full resolution on the real-time
+/// device, with `--fps`; its stderr and what the device played.
+fn play_on_real_time_device(dir: &Path, display: &x11::Display, stall: Option<u32>) -> (String, Vec<Frame>) {
+    let lib = real_time_device(dir);
+    let capture = dir.join("capture.raw");
+    let start = (duration() - TAIL).to_string();
+    let stall = stall.map(|s| s.to_string());
+    let mut env = vec![("LD_LIBRARY_PATH", lib.to_str().unwrap()), ("RAYTRO_FAKE_ALSA_OUT", capture.to_str().unwrap())];
+    if let Some(s) = &stall {
+        env.push(("RAYTRO_FAKE_ALSA_STALL", s));
+    }
+    let args = ["--start", &start, "--size", "960x540", "--scale", "1", "--fps"];
+    let stderr = run_to_end(display, Path::new(RAYTRO), &args, &env);
+    (stderr, raw(&std::fs::read(&capture).unwrap()))
+}
+
+#[test]
+fn on_a_real_time_device_the_player_never_runs_dry() {
+    let _turn = turn();
+    let dir = scratch("sound-real-time");
+    let Some(display) = display(&dir) else { return };
+    let track = soundtrack(&dir);
+    let (stderr, capture) = play_on_real_time_device(&dir, &display, None);
+    let lines: Vec<&str> = stderr.lines().collect();
+    assert_eq!(lines.len(), 2, "the --fps summary and the sound's line: {stderr}");
+    assert_eq!(lines[1], "sound: 0 underruns", "while frames render on every core");
+    assert_plays_to_the_end(&track, &capture, duration() - TAIL, 0.1, "the player on a real-time device");
+}
+
+#[test]
+fn an_underrun_is_counted_and_the_sound_goes_on_unbroken() {
+    let _turn = turn();
+    let dir = scratch("sound-underrun");
+    let Some(display) = display(&dir) else { return };
+    let track = soundtrack(&dir);
+    // One write a second in waits 0.4 s, four times the device's buffer.
+    let (stderr, capture) = play_on_real_time_device(&dir, &display, Some(RATE));
+    assert_eq!(stderr.lines().last(), Some("sound: 1 underrun"), "{stderr}");
+    // The gap is silence in time, not lost music: the rest follows on.
+    assert_plays_to_the_end(&track, &capture, duration() - TAIL, 0.1, "the player after an underrun");
 }
 
 #[test]
@@ -148,13 +205,12 @@ fn looped_player_goes_on_from_the_start_without_a_gap() {
     let track = soundtrack(&dir);
     let (home, capture) = home(&dir, "home", None);
     let start = duration() - 1.0;
-    let mut app = display.launch(Path::new(RAYTRO), &["--start", &start.to_string(), "--loop", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--start", &start.to_string(), "--loop", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     // Past the end and well into the second time round.
     let heard = |c: &Path| std::fs::metadata(c).map_or(0, |m| m.len() / 4);
     let enough = x11::poll(PATIENCE, || (heard(&capture) > 4 * RATE as u64).then_some(()));
     assert!(enough.is_some(), "4 s of sound did not come: {} frames; stderr: {}", heard(&capture), app.stderr());
-    support::frames::assert_escape_quits(&display, window, &mut app);
+    assert_escape_quits(&display, window, &mut app);
     let capture = raw(&std::fs::read(&capture).unwrap());
     let at = offset(&track, &capture, (start * RATE as f32) as usize);
     let first = track.len() - at;
@@ -172,10 +228,7 @@ fn without_a_sound_device_the_player_plays_silent_in_one_line() {
     let Some(display) = display(&dir) else { return };
     let (home, _) = home(&dir, "home", Some("no_such_plugin"));
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(Path::new(RAYTRO), &["--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &["--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.starts_with("raytro: no sound: ") && stderr.contains("playing silent"), "{stderr}");
 }
@@ -189,17 +242,13 @@ fn without_libasound_the_player_plays_silent_in_one_line() {
     // A private mount namespace where the library is an empty file.
     let probe = Command::new("unshare").args(["-m", "--propagation", "private", "true"]).status();
     if !probe.is_ok_and(|s| s.success()) {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "SKIPPED: cannot make a mount namespace (unshare -m) to hide libasound");
+        skip("cannot make a mount namespace (unshare -m) to hide libasound");
         return;
     }
     let start = (duration() - 1.5).to_string();
     let script = format!("mount --bind /dev/null '{}' && exec \"$0\" \"$@\"", library.display());
     let args = ["-m", "--propagation", "private", "sh", "-c", &script, RAYTRO, "--start", &start, "--size", "320x180"];
-    let mut app = display.launch(Path::new("unshare"), &args, &[]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, Path::new("unshare"), &args, &[]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.contains("no sound: cannot load libasound.so.2") && stderr.contains("playing silent"), "{stderr}");
 }
@@ -210,8 +259,7 @@ fn libasound() -> Option<PathBuf> {
         .iter()
         .find_map(|p| std::fs::canonicalize(p).ok());
     if found.is_none() {
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "SKIPPED: libasound.so.2 not found");
+        skip("libasound.so.2 not found");
     }
     found
 }
@@ -223,25 +271,14 @@ fn mute_and_hold_play_nothing() {
     let Some(display) = display(&dir) else { return };
     let (home, capture) = home(&dir, "home", None);
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(Path::new(RAYTRO), &["--mute", "--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success() && app.stderr().is_empty(), "{status}; stderr: {}", app.stderr());
+    let stderr = run_to_end(&display, Path::new(RAYTRO), &["--mute", "--start", &start, "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "--mute prints nothing");
     assert!(!capture.exists(), "--mute opened the sound device");
 
-    let mut app = display.launch(Path::new(RAYTRO), &["--hold", "3", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let window = display.find_window("^raytro", PATIENCE).unwrap_or_else(|e| panic!("{e}; stderr: {}", app.stderr()));
+    let (mut app, window) = open(&display, Path::new(RAYTRO), &["--hold", "3", "--size", "320x180"], &[("HOME", home.to_str().unwrap())]);
     std::thread::sleep(std::time::Duration::from_millis(500));
-    support::frames::assert_escape_quits(&display, window, &mut app);
+    assert_escape_quits(&display, window, &mut app);
     assert!(!capture.exists(), "--hold opened the sound device");
-}
-
-/// `target/dist/raytro-64k`, which `cargo xtask dist` (and `cargo xtask test`) makes.
-fn packed() -> PathBuf {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/dist/raytro-64k");
-    assert!(path.exists(), "{} is missing: build it with `cargo xtask dist` (the test command `cargo xtask test` does)", path.display());
-    let size = std::fs::metadata(&path).unwrap().len();
-    assert!(size <= 65_536, "{} is {size} bytes, over the 65,536-byte budget", path.display());
-    path
 }
 
 #[test]
@@ -254,10 +291,8 @@ fn packed_intro_plays_the_soundtrack_unbroken_to_the_end() {
     let (home, capture) = home(&dir, "home", None);
     // The picture waits at --start until the synthesiser has got there.
     let start = duration() - TAIL;
-    let mut app = display.launch(&exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    assert_eq!(app.stderr(), "", "a run with sound prints nothing");
+    let stderr = run_to_end(&display, &exe, &["--start", &start.to_string()], &[("HOME", home.to_str().unwrap())]);
+    assert_eq!(stderr, "", "a run with sound prints nothing");
     assert_plays_to_the_end(&track, &raw(&std::fs::read(&capture).unwrap()), start, 0.001, "raytro-64k");
 }
 
@@ -269,10 +304,7 @@ fn packed_intro_without_a_sound_device_plays_silent_in_one_line() {
     let Some(display) = display(&dir) else { return };
     let (home, _) = home(&dir, "home", Some("no_such_plugin"));
     let start = (duration() - 1.5).to_string();
-    let mut app = display.launch(&exe, &["--start", &start], &[("HOME", home.to_str().unwrap())]).unwrap();
-    let status = app.wait_exit(PATIENCE).expect("the intro did not end");
-    assert!(status.success(), "{status}; stderr: {}", app.stderr());
-    let stderr = app.stderr();
+    let stderr = run_to_end(&display, &exe, &["--start", &start], &[("HOME", home.to_str().unwrap())]);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(stderr.starts_with("raytro-64k: no sound: ") && stderr.contains("playing silent"), "{stderr}");
 }

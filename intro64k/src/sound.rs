@@ -14,7 +14,7 @@ use raytro_synth::{to_i16, Song, Synth, RATE};
 
 /// The built-in song, `assets/intro.song` parsed by `build.rs`: no parser
 /// and no text in the executable.
-static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
+pub static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
 /// Frames rendered and written at a time.
 const CHUNK: usize = 1024;
 /// The device's buffer, as the player's.
@@ -101,8 +101,10 @@ extern "C" fn writer(_: *mut c_void) -> *mut c_void {
 fn run() {
     // SAFETY: START was written before this thread started.
     let Start { start, clock, end } = unsafe { START };
+    // Through a raw pointer: a reference to a `static mut` is not taken directly.
+    let slot = &raw mut SYNTH;
     // SAFETY: this thread alone touches the renderer, once.
-    let synth = unsafe { Synth::init(&mut *&raw mut SYNTH, &SONG) };
+    let synth = unsafe { Synth::init(&mut *slot, &SONG) };
     let mut pcm = match Pcm::open(RATE, LATENCY_US) {
         Ok(pcm) => pcm,
         Err(e) => return silent(e),

@@ -2,7 +2,8 @@
 //! `target/dist/raytro-64k`: the presenter (intro64k/) packed behind the
 //! self-extracting stub (packer/stub/), then reports its size, the budget
 //! left and where the bytes go, and fails if it is over 65,536 bytes.
-//! `cargo xtask test` (what CI runs) does that and runs every test.
+//! `cargo xtask test` (what CI runs) does that and runs every test;
+//! `cargo xtask lint` (CI runs it too) runs clippy over the three workspaces.
 
 mod breakdown;
 mod elf;
@@ -12,6 +13,8 @@ mod pack;
 mod calls;
 #[path = "../../packer/stub/src/lzma.rs"]
 mod lzma;
+#[path = "../../intro64k/minify.rs"]
+mod minify;
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
@@ -20,10 +23,11 @@ use std::process::{Command, ExitCode};
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
-const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test
+const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test | cargo xtask lint
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
-  test             dist, then cargo test --release --workspace; fails if either does";
+  test             dist, then cargo test --release --workspace; fails if either does
+  lint             clippy, warnings as errors, on the workspace, intro64k and the stub";
 
 fn main() -> ExitCode {
     let args: Vec<OsString> = std::env::args_os().skip(1).collect();
@@ -35,6 +39,8 @@ fn main() -> ExitCode {
         },
         Some("test") if args.len() == 1 => test(),
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
+        Some("lint") if args.len() == 1 => lint(),
+        Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -127,7 +133,17 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
         // The dropped section headers were counted with the ELF headers.
         let dropped = payload.len() - image.len();
         parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
-        print!("{}", breakdown::table(&parts, image.len(), packed.data.len(), size));
+        // The song is a table of mostly zeros: the overall ratio would
+        // overstate it several times, so its packed cost is measured.
+        let mut measured = std::collections::BTreeMap::new();
+        if let Some(r) = breakdown::symbol_bytes(&payload, &symbols, "raytro_64k::sound::SONG")? {
+            let mut without = image.clone();
+            let n = without.len();
+            without[r.start.min(n)..r.end.min(n)].fill(0);
+            let less = pack::pack_with(&without, &packed.method)?;
+            measured.insert(breakdown::Part::SongData, packed.data.len().saturating_sub(less.data.len()));
+        }
+        print!("{}", breakdown::table(&parts, &measured, image.len(), packed.data.len(), size));
         println!("(the {} bytes of section headers after the segments are not packed)", breakdown::grouped(dropped));
     } else {
         println!("payload  {:>8} -> {:>8} bytes packed", breakdown::grouped(image.len()), breakdown::grouped(packed.data.len()));
@@ -165,6 +181,50 @@ fn test() -> Result<(), String> {
     }
 }
 
+/// Clippy with warnings as errors (undocumented `unsafe` blocks included)
+/// on every target of the three workspaces: the root one, the presenter and
+/// the unpacker stub. All three run, so one pass reports every warning.
+fn lint() -> Result<(), String> {
+    let root = root();
+    let lint_dir = root.join("target/lint");
+    std::fs::create_dir_all(&lint_dir).map_err(|e| format!("{}: {e}", lint_dir.display()))?;
+    // The stub's build script bakes a packed intro in; an empty one is
+    // enough to check its code.
+    let payload = lint_dir.join("payload.lzma");
+    if !payload.exists() {
+        std::fs::write(&payload, b"").map_err(|e| format!("{}: {e}", payload.display()))?;
+    }
+    let clippy = |manifest: &str, extra: &[&str], env: &[(&str, &std::ffi::OsStr)]| -> Result<bool, String> {
+        let mut cmd = cargo();
+        cmd.current_dir(&root).args(["clippy", "--quiet", "--manifest-path", manifest, "--all-targets"]).args(extra);
+        cmd.args(["--", "-D", "warnings", "-W", "clippy::undocumented_unsafe_blocks"]);
+        // The root workspace's own target directory, so the three share
+        // their dependencies' check builds.
+        cmd.env("CARGO_TARGET_DIR", root.join("target"));
+        for (k, v) in env {
+            cmd.env(k, v);
+        }
+        Ok(cmd.status().map_err(|e| format!("cannot run cargo: {e}"))?.success())
+    };
+    let workspace = clippy("Cargo.toml", &["--workspace"], &[])?;
+    let presenter = clippy("intro64k/Cargo.toml", &[], &[])?;
+    let stub = clippy(
+        "packer/stub/Cargo.toml",
+        &[],
+        &[
+            ("RAYTRO_PACKED", payload.as_os_str()),
+            ("RAYTRO_UNPACKED_LEN", "0".as_ref()),
+            ("RAYTRO_LZMA_PROPS", "3,0,2".as_ref()),
+            ("RAYTRO_BRANCHES", "none".as_ref()),
+        ],
+    )?;
+    let failed: Vec<&str> = [(workspace, "the workspace"), (presenter, "intro64k"), (stub, "packer/stub")]
+        .into_iter()
+        .filter_map(|(ok, name)| (!ok).then_some(name))
+        .collect();
+    if failed.is_empty() { Ok(()) } else { Err(format!("clippy found warnings in {}", failed.join(", "))) }
+}
+
 /// Whether two ELF files load about as many bytes. A stripped build and
 /// its unstripped twin are not byte-identical (keeping the symbols moves
 /// code by a few dozen bytes), but close.
@@ -186,7 +246,12 @@ fn texts(root: &Path, extension: &str) -> Vec<Vec<u8>> {
             if path.is_dir() && !path.ends_with("target") {
                 dirs.push(path);
             } else if path.extension().is_some_and(|e| e == extension) {
-                texts.extend(std::fs::read(&path));
+                let Ok(text) = std::fs::read(&path) else { continue };
+                // The 64k build carries its timeline minified (intro64k/build.rs).
+                if extension == "timeline" {
+                    texts.push(minify::minify(&String::from_utf8_lossy(&text)).into_bytes());
+                }
+                texts.push(text);
             }
         }
     }
@@ -202,4 +267,25 @@ pub fn write_executable(path: &Path, bytes: &[u8]) -> Result<(), String> {
     std::fs::write(&tmp, bytes).map_err(err)?;
     std::fs::set_permissions(&tmp, std::fs::Permissions::from_mode(0o755)).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::minify::minify;
+    use raytro_engine::timeline::Timeline;
+
+    #[test]
+    fn the_minified_intro_is_the_same_timeline() {
+        let src = include_str!("../../assets/intro.timeline");
+        let small = minify(src);
+        let parse = |s: &str| Timeline::parse(s).unwrap_or_else(|e| panic!("line {}: {}", e.line, e.message));
+        assert_eq!(format!("{:?}", parse(&small)), format!("{:?}", parse(src)), "minifying changed the timeline");
+        assert!(small.len() * 10 < src.len() * 9, "{} of {} bytes: the comments are still there?", small.len(), src.len());
+    }
+
+    #[test]
+    fn words_are_cut_as_the_tokenizer_cuts_them() {
+        let src = "  # a comment\n\ttext \"a  # b\"  1\t 2 # c\n\n  x#y z\n\"p\"q\n\"open  end";
+        assert_eq!(minify(src), "text \"a  # b\" 1 2\nx\n\"p\" q\n\"open  end\n");
+    }
 }
