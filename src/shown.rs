@@ -44,8 +44,9 @@ pub struct Options {
 
 /// Default window sizes.
 pub const SIZES: [(u32, u32); 2] = [(1920, 1080), (1280, 720)];
-/// Intro spans of the quick run: three seconds in each shot.
-const QUICK_SPANS: [(f32, f32); 5] = [(4.0, 7.0), (16.0, 19.0), (30.0, 33.0), (44.0, 47.0), (57.0, 60.0)];
+/// Intro spans of the quick run: three seconds in each shot (two in "In
+/// motion", the hardest in "Glass", where the camera enters the ball).
+const QUICK_SPANS: [(f32, f32); 7] = [(4.0, 7.0), (16.0, 19.0), (30.0, 33.0), (44.0, 47.0), (57.0, 60.0), (72.0, 75.0), (86.0, 89.0)];
 /// The last rung of the ladder, for the chart's rung line.
 const RUNGS: f32 = (LADDER.len() - 1) as f32;
 /// Seconds between sampled frames.
@@ -230,7 +231,7 @@ fn markdown(replays: &[Replay], options: &Options) -> String {
     let _ = writeln!(s, "Machine: {}.  ", bench::machine());
     let _ = writeln!(s, "Command: `{}`. The intro replayed as the player plays it, in real time at", command(options));
     let _ = writeln!(s, "{} Hz{}: the wall clock drives the intro, the governor picks each frame's rung and internal", options.rate,
-        if options.quick { format!(" over {} spans of 3 s (one per shot)", QUICK_SPANS.len()) } else { " from start to end".into() });
+        if options.quick { format!(" over {} spans of 3 s (every shot)", QUICK_SPANS.len()) } else { " from start to end".into() });
     let _ = writeln!(s, "scale, frames are rendered and up-scaled by the player's code. A frame's time is its");
     let _ = writeln!(s, "render plus up-scaling; over budget means more than one refresh period. The first");
     let _ = writeln!(s, "frame shown after every {} s is compared with the per-pixel reference of its t.\n",
