@@ -4,7 +4,7 @@
 //! reflection, the same scene model and output encoding. The engine's frames
 //! must be close to it (PSNR floors) and the same on every instruction set.
 
-use raytro::engine::color::encode;
+use raytro::engine::color::{encode, pack};
 use raytro::engine::frame::Frame;
 use raytro::engine::glam::{DVec3, Vec3};
 use raytro::engine::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
@@ -178,7 +178,7 @@ impl Reference {
             for x in 0..W {
                 let d = (corner + du * x as f64 + dv * y as f64).normalize();
                 let c = self.trace(eye, d, 1.0, 0);
-                out.push(channel(c.x) << 16 | channel(c.y) << 8 | channel(c.z));
+                out.push(pack(channel(c.x), channel(c.y), channel(c.z)));
             }
         }
         out

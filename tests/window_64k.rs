@@ -98,7 +98,7 @@ fn read_ppm(bytes: &[u8]) -> (Vec<u32>, u32, u32) {
     let (w, h): (u32, u32) = (fields[1].parse().unwrap(), fields[2].parse().unwrap());
     let data = &bytes[i + 1..];
     assert_eq!(data.len(), (w * h * 3) as usize, "PPM data size");
-    (data.chunks(3).map(|c| (c[0] as u32) << 16 | (c[1] as u32) << 8 | c[2] as u32).collect(), w, h)
+    (data.chunks(3).map(|c| raytro::engine::color::pack(c[0] as u32, c[1] as u32, c[2] as u32)).collect(), w, h)
 }
 
 #[test]
