@@ -5,6 +5,7 @@
 //! must be close to it (PSNR floors) and the same on every instruction set.
 
 use raytro::engine::color::{encode, pack};
+use raytro::engine::test_support::sphere_roots;
 use raytro::engine::frame::Frame;
 use raytro::engine::glam::{DVec3, Vec3};
 use raytro::engine::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
@@ -61,14 +62,8 @@ fn engine(scene: &Scene, settings: &Settings) -> Vec<u32> {
 
 /// Nearest positive root of `|o + t d - c| = r` for unit `d`, in f64.
 fn sphere(o: DVec3, d: DVec3, c: DVec3, r: f64) -> Option<f64> {
-    let f = o - c;
-    let b = -f.dot(d);
-    let disc = r * r - (f + d * b).length_squared();
-    if disc < 0.0 {
-        return None;
-    }
-    let (t0, t1) = (b - disc.sqrt(), b + disc.sqrt());
-    [t0, t1].into_iter().find(|&t| t > 1e-9 * (1.0 + f.length()))
+    let (t0, t1) = sphere_roots(o, d, c, r)?;
+    [t0, t1].into_iter().find(|&t| t > 1e-9 * (1.0 + (o - c).length()))
 }
 
 /// The scene in f64, traced pixel by pixel.

@@ -20,6 +20,19 @@ pub fn assert_vec_approx(a: glam::Vec3, b: glam::Vec3, tol: f32) {
     assert!(d <= tol, "{a} vs {b}: largest difference {d} > tolerance {tol}");
 }
 
+/// Both roots of `|o + t d - c| = r` for unit `d`, nearer first, in f64:
+/// the reference the f32 intersection and the ground-truth tracer test against.
+pub fn sphere_roots(o: glam::DVec3, d: glam::DVec3, c: glam::DVec3, r: f64) -> Option<(f64, f64)> {
+    let f = o - c;
+    let b = -f.dot(d);
+    let disc = r * r - (f + d * b).length_squared();
+    if disc < 0.0 {
+        return None;
+    }
+    let root = libm::sqrt(disc);
+    Some((b - root, b + root))
+}
+
 /// A small seeded generator (xorshift64*), so failures reproduce.
 pub struct Rng(pub u64);
 

@@ -11,7 +11,7 @@ use raytro_engine::shapes::{bounding_ball, crosses_sphere, hit_rect, hit_sphere,
 use raytro_engine::features::LIGHT_LIT;
 use raytro_engine::tracer::{refract, Tracer};
 use raytro_engine::simd::{Bits, Mask, Portable, Real};
-use raytro_engine::test_support::Rng;
+use raytro_engine::test_support::{sphere_roots, Rng};
 use raytro_engine::vec::{Ray, V3};
 
 fn ray(o: Vec3, d: Vec3) -> Ray<Portable> {
@@ -26,14 +26,7 @@ fn first((t, m): (Portable, Bits)) -> Option<f32> {
 /// f64 reference: nearest positive root of |o + t d - c| = r for the given
 /// (f32) inputs, with `d` normalised in f64.
 fn sphere_f64(o: Vec3, d: Vec3, c: DVec3, r: f64) -> Option<f64> {
-    let (o, d) = (o.as_dvec3(), d.as_dvec3().normalize());
-    let f = o - c;
-    let b = -f.dot(d);
-    let disc = r * r - (f + d * b).length_squared();
-    if disc < 0.0 {
-        return None;
-    }
-    let (t0, t1) = (b - disc.sqrt(), b + disc.sqrt());
+    let (t0, t1) = sphere_roots(o.as_dvec3(), d.as_dvec3().normalize(), c, r)?;
     [t0, t1].into_iter().find(|&t| t > 0.0)
 }
 

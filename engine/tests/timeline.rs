@@ -205,17 +205,7 @@ fn errors_name_line_column_and_reason() {
         // Columns count characters, not bytes.
         ("shot \"é\" 0 1\n  camera\n    fov x\n", 3, 9, "expected a number", "x"),
     ];
-    for &(src, line, column, reason, found) in cases {
-        let e = match Timeline::parse(src) {
-            Ok(_) => panic!("parsed, but should fail with `{reason}`:\n{src}"),
-            Err(e) => e,
-        };
-        let got = format!("{}:{}: {} `{}`", e.line, e.column, e.message, e.found(src));
-        assert!(
-            e.line == line && e.column == column && e.message.contains(reason) && e.found(src) == found,
-            "expected {line}:{column}: {reason} `{found}`, got {got}\n--- source ---\n{src}"
-        );
-    }
+    assert_located_errors(cases);
 }
 
 #[test]
@@ -280,17 +270,7 @@ fn values_out_of_range_are_errors_at_their_place() {
             "radius",
         ),
     ];
-    for &(src, line, column, reason, found) in cases {
-        let e = match Timeline::parse(src) {
-            Ok(_) => panic!("parsed, but should fail with `{reason}`:\n{src}"),
-            Err(e) => e,
-        };
-        let got = format!("{}:{}: {} `{}`", e.line, e.column, e.message, e.found(src));
-        assert!(
-            e.line == line && e.column == column && e.message.contains(reason) && e.found(src) == found,
-            "expected {line}:{column}: {reason} `{found}`, got {got}\n--- source ---\n{src}"
-        );
-    }
+    assert_located_errors(cases);
 }
 
 /// Keys at the ends of every property's range, joined by every ease, give
@@ -385,4 +365,20 @@ fn invalid_utf8_and_oversized_sources_are_located_errors() {
     assert!(e.message.contains("longer than 1 MiB"), "{}", e.message);
     assert_eq!((e.line, e.column), (1, raytro_engine::timeline::MAX_SOURCE_BYTES as u32 + 1));
     assert!(Timeline::parse_bytes(include_bytes!("../../assets/intro.timeline")).is_ok());
+}
+
+/// Each `(source, line, column, reason, found)` fails to parse at that line
+/// and column, with a message containing `reason`, quoting `found`.
+fn assert_located_errors(cases: &[(&str, u32, u32, &str, &str)]) {
+    for &(src, line, column, reason, found) in cases {
+        let e = match Timeline::parse(src) {
+            Ok(_) => panic!("parsed, but should fail with `{reason}`:\n{src}"),
+            Err(e) => e,
+        };
+        let got = format!("{}:{}: {} `{}`", e.line, e.column, e.message, e.found(src));
+        assert!(
+            e.line == line && e.column == column && e.message.contains(reason) && e.found(src) == found,
+            "expected {line}:{column}: {reason} `{found}`, got {got}\n--- source ---\n{src}"
+        );
+    }
 }
