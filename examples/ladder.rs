@@ -5,7 +5,7 @@
 //! scale below 1 render smaller and are scaled up with the player's
 //! up-scaler, as the player shows them.
 //!
-//!     cargo run --release --example ladder -- [--size WxH] [--step N] [--repeats N] [CONFIG ...]
+//!     cargo run --release --example ladder -- [--size WxH] [--step N] [--from A --to B] [--repeats N] [CONFIG ...]
 //!
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
 //! span), `fN` (soft span), `wX` (ray weight), `dN` (depth cap), `kX` (hard
@@ -67,6 +67,7 @@ fn percentile(v: &[f64], p: f64) -> f64 {
 fn main() -> Result<(), String> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let (mut size, mut step, mut repeats) = ((1920, 1080), 1, 2);
+    let (mut from, mut to) = (0.0f32, f32::INFINITY);
     let mut specs = vec!["default".to_string()];
     while !args.is_empty() {
         let a = args.remove(0);
@@ -78,6 +79,8 @@ fn main() -> Result<(), String> {
                 size = (w.parse().map_err(|_| "--size WxH")?, h.parse().map_err(|_| "--size WxH")?);
             }
             "--step" => step = value()?.parse().map_err(|_| "--step N")?,
+            "--from" => from = value()?.parse().map_err(|_| "--from T")?,
+            "--to" => to = value()?.parse().map_err(|_| "--to T")?,
             "--repeats" => repeats = value()?.parse().map_err(|_| "--repeats N")?,
             _ => specs.push(a),
         }
@@ -86,7 +89,7 @@ fn main() -> Result<(), String> {
     let (w, h) = size;
     let timeline = intro::builtin();
     let song = raytro::audio::builtin();
-    let times: Vec<f32> = (0..timeline.duration().floor() as u32).step_by(step).map(|s| s as f32 + 0.5).collect();
+    let times: Vec<f32> = (0..timeline.duration().floor() as u32).step_by(step).map(|s| s as f32 + 0.5).filter(|t| (from..=to).contains(t)).collect();
     let mut meters: Vec<Meter> = configs.iter().map(|_| Meter { ms: vec![], ratio: vec![], psnr: vec![], points: 0, glass: vec![] }).collect();
     let mut reference = vec![0u32; (w * h) as usize];
     let mut shown = reference.clone();
