@@ -165,7 +165,7 @@ impl Clock {
     }
 }
 
-/// What the image buffer holds, so a held frame is traced once.
+/// What the window's buffer or the image holds, so a held frame is traced once.
 #[derive(Clone, Copy, PartialEq)]
 struct Shown {
     t: f32,
@@ -174,6 +174,8 @@ struct Shown {
     width: u32,
     height: u32,
     rung: u32,
+    /// Traced into the window's buffer (at full resolution), not the image.
+    in_window: bool,
     /// Reload count of the timeline it was traced from.
     generation: u64,
 }
@@ -200,8 +202,8 @@ struct Player<'a> {
     sound: Sound,
     governor: Governor,
     meter: Meter,
-    /// The traced frame at internal resolution; sized for the whole window so
-    /// a change of scale never allocates.
+    /// The traced frame below full resolution, before it is scaled up; sized
+    /// for the whole window so a change of scale never allocates.
     image: Vec<u32>,
     shown: Option<Shown>,
     /// Inner size to return to when leaving fullscreen.
@@ -303,25 +305,35 @@ impl<'a> Player<'a> {
         }
         self.next_frame = now + Duration::from_secs_f32(1.0 / TARGET_FPS);
         let step = self.governor.step();
-        let scale = step.scale;
-        let (iw, ih) = internal_size(w, h, scale);
-        let inner = &mut self.image[..iw as usize * ih as usize];
+        let (iw, ih) = internal_size(w, h, step.scale);
+        // At full resolution the frame is traced straight into the window's
+        // buffer, as in the 64 KiB build: a copy of a 1920x1080 frame costs
+        // about 2 ms, an eighth of a 60 Hz period.
+        let in_window = (iw, ih) == (w, h);
         let song = self.sound.song();
-        let wanted = Shown { t, pulse: song.pulse(t), width: iw, height: ih, rung: step.rung, generation: self.generation };
-        if self.shown != Some(wanted) {
+        let wanted = Shown { t, pulse: song.pulse(t), width: iw, height: ih, rung: step.rung, in_window, generation: self.generation };
+        let mut buffer = view.surface.buffer_mut().map_err(|e| format!("cannot draw into the window: {e}"))?;
+        let inner = &mut self.image[..iw as usize * ih as usize];
+        // A held frame is traced once, while the buffer (or the image) keeps it.
+        let kept = self.shown == Some(wanted) && (!in_window || buffer.age() == 1);
+        if !kept {
             let moment = intro::moment(self.timelines.current(), &song, t);
             let frame = Frame::new(&moment.scene, &moment.texts, iw, ih);
             let began = Instant::now();
-            render::render(&frame, &step.settings(&self.settings), inner);
+            render::render(&frame, &step.settings(&self.settings), if in_window { &mut buffer } else { &mut *inner });
             let took = began.elapsed();
+            if !in_window {
+                render::upscale(inner, iw, ih, &mut buffer, w, h);
+            }
             self.shown = Some(wanted);
-            self.governor.observe(took.as_secs_f32());
+            // The governor budgets the whole frame's work: up-scaling too.
+            self.governor.observe(began.elapsed().as_secs_f32());
             if let Some(title) = self.meter.frame(now, took, step) {
                 view.window.set_title(&title);
             }
+        } else if !in_window {
+            render::upscale(inner, iw, ih, &mut buffer, w, h);
         }
-        let mut buffer = view.surface.buffer_mut().map_err(|e| format!("cannot draw into the window: {e}"))?;
-        render::upscale(inner, iw, ih, &mut buffer, w, h);
         view.window.pre_present_notify();
         buffer.present().map_err(|e| format!("cannot present the frame: {e}"))?;
         view.presents += 1;

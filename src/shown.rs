@@ -2,7 +2,8 @@
 //! the intro as the player does at a window size and refresh rate, on this
 //! machine, with real timings: the intro clock is the wall clock, frames are
 //! paced at the refresh rate, each one's rung and internal scale come from the
-//! same governor, and it is rendered and up-scaled by the same code. A fixed
+//! same governor, and it is rendered and up-scaled by the same code (at full
+//! resolution straight into the window's buffer). A fixed
 //! sample of the shown frames (the first after each sample time) is compared,
 //! after the timed replay, with the per-pixel reference of the same moment.
 //! The sampled frames are rendered again for that: a frame is a pure function
@@ -139,14 +140,19 @@ fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, siz
             next_frame = now + period;
             let chosen = governor.step();
             let (iw, ih) = internal_size(w, h, chosen.scale);
-            let buffer = &mut inner[..(iw * ih) as usize];
+            // As the player: at full resolution straight into the window's
+            // buffer, else into its own and scaled up.
+            let in_window = (iw, ih) == (w, h);
+            let inner = &mut inner[..(iw * ih) as usize];
             let began = Instant::now();
             let moment = intro::moment(timeline, song, t);
-            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &chosen.settings(&settings), buffer);
+            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &chosen.settings(&settings), if in_window { &mut shown } else { &mut *inner });
             let rendered = Instant::now();
-            governor.observe((rendered - began).as_secs_f32());
-            render::upscale(buffer, iw, ih, &mut shown, w, h);
+            if !in_window {
+                render::upscale(inner, iw, ih, &mut shown, w, h);
+            }
             let done = Instant::now();
+            governor.observe((done - began).as_secs_f32());
             r.frames += 1;
             r.scale_sum += chosen.scale as f64;
             r.rung_sum += chosen.rung as f64;
@@ -232,8 +238,9 @@ fn markdown(replays: &[Replay], options: &Options) -> String {
     let _ = writeln!(s, "Command: `{}`. The intro replayed as the player plays it, in real time at", command(options));
     let _ = writeln!(s, "{} Hz{}: the wall clock drives the intro, the governor picks each frame's rung and internal", options.rate,
         if options.quick { format!(" over {} spans of 3 s (every shot)", QUICK_SPANS.len()) } else { " from start to end".into() });
-    let _ = writeln!(s, "scale, frames are rendered and up-scaled by the player's code. A frame's time is its");
-    let _ = writeln!(s, "render plus up-scaling; over budget means more than one refresh period. The first");
+    let _ = writeln!(s, "scale, frames are rendered and up-scaled by the player's code (at full resolution straight");
+    let _ = writeln!(s, "into the window's buffer). A frame's time is its render plus up-scaling, and it is what the");
+    let _ = writeln!(s, "governor budgets; over budget means more than one refresh period. The first");
     let _ = writeln!(s, "frame shown after every {} s is compared with the per-pixel reference of its t.\n",
         if options.quick { QUICK_SAMPLE_STEP } else { SAMPLE_STEP });
     let _ = writeln!(s, "| size | configuration | frames shown/s | PSNR mean dB | PSNR worst dB | PSNR 5th pct dB | ꟻLIP mean | mean rung | mean scale | over budget | mean render ms | mean up-scale ms | samples |");

@@ -1,8 +1,9 @@
 //! The governor: picks each frame's settings (a rung of the quality ladder
-//! and an internal scale) from the measured render times of the frames
-//! before it, shared by the player and the 64 KiB build so both keep the same
-//! frame rate the same way. Only the choice of settings depends on the past;
-//! a frame itself stays a pure function of its time and those settings.
+//! and an internal scale) from the measured times of the frames before it,
+//! rendering and scaling up, shared by the player and the 64 KiB build so
+//! both keep the same frame rate the same way. Only the choice of settings
+//! depends on the past; a frame itself stays a pure function of its time
+//! and those settings.
 //!
 //! The steps are one list ordered by error, least first: the rungs of
 //! [`LADDER`] at full resolution, then lower internal scales at the rung
@@ -20,9 +21,9 @@ use crate::subdivision::{Settings, LADDER};
 pub const LEVELS: u32 = 20;
 /// Lowest automatic scale, in levels: a quarter of the side.
 pub const MIN_LEVEL: u32 = 5;
-/// Share of the frame period allowed for rendering; the rest is for scaling
-/// and presenting.
-pub const RENDER_SHARE: f32 = 0.75;
+/// Share of the frame period allowed for a frame's work, rendering and
+/// scaling up; the rest is for presenting and the jitter of the machine.
+pub const FRAME_SHARE: f32 = 0.8;
 /// A step up is taken when it is predicted to need at most this share of
 /// the budget; the gap to the budget is the hysteresis.
 const RAISE_FIT: f32 = 0.9;
@@ -134,20 +135,20 @@ impl Steps {
 pub enum Governor {
     /// Rung 0 at a scale that never moves.
     Fixed(f32),
-    /// A step of a list, steered by the smoothed render time.
+    /// A step of a list, steered by the smoothed frame time.
     Auto(Auto),
 }
 
-/// Render time is modelled as `k cost[step]`: `k` follows the current
+/// Frame time is modelled as `k cost[step]`: `k` follows the current
 /// measurement (the shot's own load), `cost` is relative and learnt at each
 /// change of step from the times on both sides of it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Auto {
     steps: Steps,
-    /// Render time allowed per frame, seconds.
+    /// Frame time allowed, seconds.
     budget: f32,
     at: usize,
-    /// Render time at this step, seconds: smoothed quickly (to go down
+    /// Frame time at this step, seconds: smoothed quickly (to go down
     /// fast), slowly (to go up and to learn from), and the sum over
     /// `samples` renders.
     smoothed: f32,
@@ -170,7 +171,7 @@ impl Auto {
         Auto { steps, budget, at: 0, smoothed: 0.0, slow: 0.0, sum: 0.0, samples: 0, cost, left: None }
     }
 
-    /// Render time expected at step `i` from `time` measured at this one.
+    /// Frame time expected at step `i` from `time` measured at this one.
     fn predict(&self, time: f32, i: usize) -> f32 {
         time * self.cost[i] / self.cost[self.at]
     }
@@ -233,7 +234,7 @@ impl Governor {
 
     /// The list `steps` for a display refreshed `rate` times a second.
     pub fn walking(steps: Steps, rate: f32) -> Governor {
-        Governor::Auto(Auto::new(steps, RENDER_SHARE / rate))
+        Governor::Auto(Auto::new(steps, FRAME_SHARE / rate))
     }
 
     /// A scale that never moves, clamped to 0..=1.
@@ -254,7 +255,8 @@ impl Governor {
         self.step().scale
     }
 
-    /// Takes the render time of a frame at the current step, in seconds.
+    /// Takes the time of a frame at the current step, rendered and scaled
+    /// up, in seconds.
     pub fn observe(&mut self, seconds: f32) {
         if let Governor::Auto(a) = self {
             a.observe(seconds);
@@ -267,7 +269,7 @@ mod tests {
     use super::*;
 
     const RATE: f32 = 60.0;
-    const BUDGET: f32 = RENDER_SHARE / RATE;
+    const BUDGET: f32 = FRAME_SHARE / RATE;
 
     /// Feeds `frames` renders whose time follows `cost(step)`; the steps seen.
     fn steer(governor: &mut Governor, frames: usize, mut cost: impl FnMut(Step) -> f32) -> Vec<Step> {

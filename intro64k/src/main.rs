@@ -174,10 +174,10 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         let full = (iw, ih) == (width, height);
         let target = if full { &mut *pixels } else { &mut inner[..len] };
         render(timeline, pool, &step.settings(settings), t, iw, ih, target);
-        governor.observe((sys::now() - began) as f32);
         if !full {
             pool.upscale(&inner[..len], iw, ih, pixels, width, height);
         }
+        governor.observe((sys::now() - began) as f32);
         window.present();
         shown = Some(window.size());
         if hold.is_none() {
