@@ -217,7 +217,9 @@ pub const LADDER: [Quality; 10] = {
         rung(HARD_SPAN, 8, 0.05, 4, 0.2),
         rung(2, 8, 0.05, D, 0.0),
         rung(2, 8, 0.05, D, 0.3),
-        rung(4, 8, 0.05, 4, 0.0),
+        // No depth cap: at 4 it saved no time over the intro and darkened
+        // light trapped in the glass (docs/performance.md, "Rung 9").
+        rung(4, 8, 0.05, D, 0.0),
     ]
 };
 
