@@ -197,12 +197,17 @@ impl<R: Real> Trail<R> {
     }
 
     /// Mixes the object (or light, or [`MISS_ID`]) `id` that the `active`
-    /// lanes of a node of `kind` hit into the id hash.
+    /// lanes of a node of `kind` hit into the id hash; on the `weak` lanes
+    /// (see `Limits::soft_below`) into the soft hash instead.
     #[inline(always)]
-    pub(crate) fn visit(&mut self, active: R::M, id: R, kind: RayKind) {
+    pub(crate) fn visit(&mut self, active: R::M, weak: R::M, id: R, kind: RayKind) {
         // Ids are small integers held in float lanes; converted in the vector.
         let step = (id * R::splat(4.0) + R::splat(kind as u32 as f32)).value_as_bits();
-        self.ids = R::select(active, self.ids.mix_bits(step), self.ids);
+        let strong = active & !weak;
+        self.ids = R::select(strong, self.ids.mix_bits(step), self.ids);
+        if weak.any() {
+            self.soft = R::select(weak, self.soft.mix_bits(step), self.soft);
+        }
     }
 
     /// Keeps the primary hit's texture for the textured fill: its colour,

@@ -49,8 +49,9 @@ pub struct Limits {
     pub max_depth: u32,
     /// Path weight a secondary ray needs to be traced.
     pub min_weight: f32,
-    /// Path weight below which a node's hard features (texture cell, opaque
-    /// shadows) count as soft for the improved rule; 0 keeps all hard.
+    /// Path weight below which a node's hard features (the object hit, its
+    /// texture cell, opaque shadows) count as soft for the improved rule; 0
+    /// keeps all hard.
     pub soft_below: f32,
 }
 

@@ -78,10 +78,12 @@ impl Tracer {
         let (t, id) = self.closest_hit(ray, (node.kind == RayKind::Primary).then_some(pixels));
         // Ids are small integers held in float lanes; converted in the vector.
         let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
-        if SIG {
-            trail.visit(node.active, id, node.kind);
-        }
         let weight = R::select(node.active, node.weight, R::splat(0.0));
+        // Paths weaker than `soft_below` keep their features soft (a cheaper rung).
+        let weak = if self.limits.soft_below > 0.0 { node.active & weight.lt(R::splat(self.limits.soft_below)) } else { R::splat(1.0).lt(R::splat(0.0)) };
+        if SIG {
+            trail.visit(node.active, weak, id, node.kind);
+        }
         let surface = node.active & id.lt(R::splat(light_id(0) as f32));
         let local = self.sky_and_lights(ray, id, &id_lanes);
         if !surface.any() {
@@ -99,9 +101,7 @@ impl Tracer {
                 let depth = t * ray.dir.dot(V3::splat(self.camera.basis.forward));
                 trail.keep_primary(surface, hit.base, lit.base_factor, hit.local_p, depth, id_lanes);
             }
-            // Hard features of weak paths go to the soft hash (a cheaper rung).
-            let weak = if self.limits.soft_below > 0.0 { surface & weight.lt(R::splat(self.limits.soft_below)) } else { R::splat(1.0).lt(R::splat(0.0)) };
-            trail.add_features(surface, weak, node.kind, hit.cells, hit.textured, &lit.bits);
+            trail.add_features(surface, weak & surface, node.kind, hit.cells, hit.textured, &lit.bits);
         }
         if node.depth >= self.limits.max_depth {
             return [None, None];

@@ -226,16 +226,20 @@ fn limits_cut_the_ray_tree_where_they_say() {
     assert_eq!(reflected(Limits { max_depth: 100, min_weight: 0.0, ..Limits::default() }), MAX_DEPTH as u64, "capped at MAX_DEPTH");
     let key = |s: Sample| (s.rgb, s.ids, s.detail, s.soft);
     assert_eq!(key(t.with_limits(Limits::default()).trace_ray(Vec3::ZERO, Vec3::X).1), key(t.trace_ray(Vec3::ZERO, Vec3::X).1));
-    // Glass: the shadows and cells seen through weak paths move from the
-    // hard signature to the soft one.
+    // Glass: the objects, shadows and cells seen through weak paths move
+    // from the hard signatures to the soft one.
     let s = scene(&[(sphere(Vec3::ZERO, 1.0), glass(1.5)), (wall(-3.0), Material { texture: Texture::Checker { scale: 0.5 }, ..matte() })], &[]);
     let t = Tracer::new(&s, 8, 8);
-    let sample = |soft_below: f32| t.with_limits(Limits { soft_below, ..Limits::default() }).trace_ray(Vec3::new(3.0, 0.1, 0.2), -Vec3::X).1;
+    let traced = |limits: Limits| t.with_limits(limits).trace_ray(Vec3::new(3.0, 0.1, 0.2), -Vec3::X).1;
+    let sample = |soft_below: f32| traced(Limits { soft_below, ..Limits::default() });
     let (strong, weak) = (sample(0.0), sample(0.95));
-    assert_eq!((strong.ids, strong.rgb), (weak.ids, weak.rgb), "same path, same colour");
+    assert_eq!(strong.rgb, weak.rgb, "same path, same colour");
+    assert_ne!(strong.ids, weak.ids, "the objects behind the glass are no longer hard");
+    assert_eq!(weak.ids, traced(Limits { max_depth: 0, ..Limits::default() }).ids, "only the primary hit (weight 1) is");
     assert_ne!(strong.detail, weak.detail, "the checker behind the glass is no longer hard");
-    assert_ne!(strong.soft, weak.soft, "it is soft instead");
-    assert_eq!(sample(0.5).detail, strong.detail, "a path of weight 0.9 is not weak under 0.5");
+    assert_ne!(strong.soft, weak.soft, "they are soft instead");
+    let half = sample(0.5);
+    assert_eq!((half.ids, half.detail), (strong.ids, strong.detail), "a path of weight 0.9 is not weak under 0.5");
 }
 
 #[test]
