@@ -303,7 +303,7 @@ impl<'a> Player<'a> {
             view.size = (w, h);
             self.image.resize(w as usize * h as usize, 0);
         }
-        self.next_frame = now + Duration::from_secs_f32(1.0 / TARGET_FPS);
+        self.next_frame = next_due(self.next_frame, now, Duration::from_secs_f32(1.0 / TARGET_FPS));
         let step = self.governor.step();
         let (iw, ih) = internal_size(w, h, step.scale);
         // At full resolution the frame is traced straight into the window's
@@ -458,6 +458,16 @@ impl ApplicationHandler for Player<'_> {
     }
 }
 
+/// When the frame after one due at `due` and started at `now` is due: a
+/// period later on the same grid, so that waking up late does not lengthen
+/// the next period too (at 60 Hz half a millisecond late each time is
+/// 58 fps); a period from now after a frame that fell a whole period
+/// behind, or one drawn early (a redraw the window system asked for).
+pub(crate) fn next_due(due: Instant, now: Instant, period: Duration) -> Instant {
+    let behind = now.saturating_duration_since(due);
+    if behind < period { due.min(now) + period } else { now + period }
+}
+
 /// Whether the window has pixels to show (not minimised).
 fn showable(window: &Window) -> bool {
     let size = window.inner_size();
@@ -559,5 +569,19 @@ mod tests {
     fn error_lines_are_one_line_and_name_the_headless_renderer() {
         let line = headless("cannot open the display: failed\nto connect");
         assert!(!line.contains('\n') && line.contains("`raytro render`"), "{line}");
+    }
+
+    #[test]
+    fn frames_stay_on_their_grid_when_woken_late() {
+        let period = Duration::from_micros(16_667);
+        let due = Instant::now();
+        let late = |us: u64| next_due(due, due + Duration::from_micros(us), period);
+        assert_eq!(late(0), due + period);
+        // Half a millisecond late, sixty times a second: still 60 frames a second.
+        assert_eq!(late(500), due + period);
+        assert_eq!(late(16_000), due + period, "a slow frame keeps the grid");
+        assert_eq!(late(20_000), due + Duration::from_micros(20_000) + period, "a whole period behind starts over from now");
+        let early = next_due(due + period, due, period);
+        assert_eq!(early, due + period, "a frame drawn early is followed a period later, not two");
     }
 }

@@ -13,7 +13,7 @@ use crate::engine::frame::Frame;
 use crate::engine::governor::{internal_size, Governor, Step, Steps};
 use crate::engine::subdivision::{Settings, LADDER};
 use crate::engine::timeline::Timeline;
-use crate::{audio, bench, image, intro, render};
+use crate::{audio, bench, image, intro, player, render};
 use raytro_synth::Song;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -137,7 +137,7 @@ fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, siz
                 r.seconds += (now - origin).as_secs_f64();
                 break;
             }
-            next_frame = now + period;
+            next_frame = player::next_due(next_frame, now, period);
             let chosen = governor.step();
             let (iw, ih) = internal_size(w, h, chosen.scale);
             // As the player: at full resolution straight into the window's

@@ -129,8 +129,9 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         sound::play(sound::Start { start, clock, end });
     }
     let mut follow = Follow::new(start as f64, clock);
-    // Size of the frame on show, if any.
+    // Size of the frame on show, if any, and when the next frame is due.
     let mut shown = None;
+    let mut due = sys::now();
     loop {
         // A held frame already on show at this size: sleep until an event.
         let mut wait = hold.is_some() && shown == Some(window.size());
@@ -181,7 +182,11 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         window.present();
         shown = Some(window.size());
         if hold.is_none() {
-            sys::sleep_until(began + 1.0 / RATE as f64);
+            // On a fixed grid, so waking up late does not lengthen the next
+            // period too (the player's `next_due`).
+            let period = 1.0 / RATE as f64;
+            due = if began - due < period { due.min(began) + period } else { began + period };
+            sys::sleep_until(due);
         }
     }
 }
