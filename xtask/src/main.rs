@@ -6,13 +6,15 @@
 //! `cargo xtask lint` (CI runs it too) runs clippy over the three workspaces.
 
 mod breakdown;
+mod cm;
 mod elf;
+mod lzma;
 mod pack;
 
 #[path = "../../packer/stub/src/calls.rs"]
 mod calls;
-#[path = "../../packer/stub/src/lzma.rs"]
-mod lzma;
+#[path = "../../packer/stub/src/cm.rs"]
+mod cm_model;
 #[path = "../../intro64k/minify.rs"]
 mod minify;
 
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
+        Some("cm-try") => cm_try(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -54,6 +57,21 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+fn cm_try(args: &[OsString]) -> Result<(), String> {
+    let payload = read(Path::new(&args[0]))?;
+    let (image, code) = pack::image(&payload)?;
+    let nums: Vec<u32> = args[1..].iter().map(|a| u32::from_str_radix(a.to_str().unwrap(), 16).unwrap()).collect();
+    let (bits, limit, rate, filt) = (nums[0], nums[1], nums[2] as i32, nums[3]);
+    let ctx: Vec<u8> = nums[4..].iter().map(|&c| c as u8).collect();
+    let mut data = image.clone();
+    if filt == 1 { calls::encode(&mut data[code]); }
+    let p = cm::Params { contexts: &ctx, table_bits: bits, limit, rate };
+    let t = std::time::Instant::now();
+    let packed = cm::compress(&data, p);
+    println!("{} bytes in {:?}", packed.len(), t.elapsed());
+    Ok(())
 }
 
 /// The repository's root directory.
@@ -89,75 +107,107 @@ fn build_presenter(root: &Path, target_dir: &Path, strip: bool) -> Result<PathBu
 
 fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     let root = root();
-    let target = root.join("target");
-    let out_dir = target.join("dist");
+    let out_dir = root.join("target/dist");
     let from_presenter = payload_path.is_none();
     let payload_path = match payload_path {
         Some(p) => p,
-        None => build_presenter(&root, &target, true)?,
+        None => build_presenter(&root, &root.join("target"), true)?,
     };
     let payload = read(&payload_path)?;
     elf::Elf::parse(&payload).map_err(|e| format!("{}: {e}", payload_path.display()))?;
-
     let (image, code) = pack::image(&payload)?;
-    let mut best: Option<(Vec<u8>, pack::Packed)> = None;
-    for packed in pack::candidates(&image, code)? {
-        let dir = if packed.method.branches.is_some() { "filtered" } else { "plain" };
-        let exe = pack::build_stub(&root, &out_dir.join("stub").join(dir), &packed, image.len())?;
-        if best.as_ref().is_none_or(|(b, _)| exe.len() < b.len()) {
-            best = Some((exe, packed));
-        }
-    }
-    let (exe, packed) = best.ok_or("no packing method")?;
+    let (exe, packed) = smallest_file(&root, &out_dir, &image, code.clone())?;
     let exe_path = out_dir.join("raytro-64k");
     write_executable(&exe_path, &exe)?;
 
     // The twin build for the breakdown comes first, so the report below
     // is not interleaved with cargo's progress.
     let symbols = if from_presenter { Some(build_presenter(&root, &out_dir.join("symbols"), false)?) } else { None };
-
+    report_packing(&payload_path, &payload, &image, code, &packed, exe.len())?;
     let size = exe.len();
     println!("{}: {} bytes", exe_path.strip_prefix(&root).unwrap_or(&exe_path).display(), breakdown::grouped(size));
     if size <= BUDGET {
         println!("budget left: {} of {} bytes", breakdown::grouped(BUDGET - size), breakdown::grouped(BUDGET));
     }
-    println!("payload: {}, {}", payload_path.display(), packed.method.describe());
     println!();
     if let Some(symbols) = symbols {
-        if !similar_segments(&payload, &read(&symbols)?) {
-            println!("note: the symbol build differs from the packed one by over 1% (sources changed?)");
-        }
-        let timelines = texts(&root, "timeline");
-        let songs = texts(&root, "song");
-        let mut parts = breakdown::measure(&payload, &symbols, &timelines, &songs)?;
-        // The dropped section headers were counted with the ELF headers.
-        let dropped = payload.len() - image.len();
-        parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
-        // The song is a table of mostly zeros: the overall ratio would
-        // overstate it several times, so its packed cost is measured.
-        let mut measured = std::collections::BTreeMap::new();
-        if let Some(r) = breakdown::symbol_bytes(&payload, &symbols, "raytro_64k::sound::SONG")? {
-            let mut without = image.clone();
-            let n = without.len();
-            without[r.start.min(n)..r.end.min(n)].fill(0);
-            let less = pack::pack_with(&without, &packed.method)?;
-            measured.insert(breakdown::Part::SongData, packed.data.len().saturating_sub(less.data.len()));
-        }
-        print!("{}", breakdown::table(&parts, &measured, image.len(), packed.data.len(), size));
-        println!("(the {} bytes of section headers after the segments are not packed)", breakdown::grouped(dropped));
-    } else {
-        println!("payload  {:>8} -> {:>8} bytes packed", breakdown::grouped(image.len()), breakdown::grouped(packed.data.len()));
-        println!("unpacker {:>8} bytes (exact)", breakdown::grouped(size - packed.data.len()));
+        report_breakdown(&root, &payload, &image, &symbols, &packed, size)?;
     }
     if size > BUDGET {
-        return Err(format!(
-            "{} is {} bytes, {} over the {}-byte budget",
-            exe_path.display(),
-            breakdown::grouped(size),
-            breakdown::grouped(size - BUDGET),
-            breakdown::grouped(BUDGET)
-        ));
+        let (size, over, budget) = (breakdown::grouped(size), breakdown::grouped(size - BUDGET), breakdown::grouped(BUDGET));
+        return Err(format!("{} is {size} bytes, {over} over the {budget}-byte budget", exe_path.display()));
     }
+    Ok(())
+}
+
+/// Packs `image` every candidate way, builds a stub around each, and
+/// returns the smallest executable with its packing.
+fn smallest_file(root: &Path, out_dir: &Path, image: &[u8], code: std::ops::Range<usize>) -> Result<(Vec<u8>, pack::Packed), String> {
+    let mut best: Option<(Vec<u8>, pack::Packed)> = None;
+    for packed in pack::candidates(image, code)? {
+        let dir = if packed.method.branches.is_some() { "filtered" } else { "plain" };
+        let exe = pack::build_stub(root, &out_dir.join("stub").join(dir), &packed, image.len())?;
+        if best.as_ref().is_none_or(|(b, _)| exe.len() < b.len()) {
+            best = Some((exe, packed));
+        }
+    }
+    best.ok_or_else(|| "no packing method".into())
+}
+
+/// The packing against its references, in one table: the ELF, `xz -9e` of
+/// it (when xz is installed), the best LZMA stream (what the stub used
+/// before), the context-mixing stream, the stub and the file.
+fn report_packing(path: &Path, elf: &[u8], image: &[u8], code: std::ops::Range<usize>, packed: &pack::Packed, file: usize) -> Result<(), String> {
+    let g = breakdown::grouped;
+    println!("packing {}", path.display());
+    println!("  ELF (stripped)          {:>8}", g(elf.len()));
+    let xz = Command::new("xz").args(["-9e", "-k", "-c"]).arg(path).output();
+    let xz = match xz {
+        Ok(out) if out.status.success() => {
+            println!("  xz -9e of the ELF       {:>8}", g(out.stdout.len()));
+            Some(out.stdout.len())
+        }
+        Ok(out) => return Err(format!("xz -9e failed: {}", String::from_utf8_lossy(&out.stderr).trim())),
+        Err(_) => {
+            println!("  xz -9e of the ELF       skipped: xz is not on this machine");
+            None
+        }
+    };
+    let (lzma, how) = lzma::best(image, code)?;
+    println!("  LZMA stream (before)    {:>8}  ({how})", g(lzma));
+    println!("  packed image            {:>8}  (the ELF without section headers)", g(image.len()));
+    println!("  CM stream               {:>8}  ({})", g(packed.data.len()), packed.method.describe());
+    println!("  unpacker stub           {:>8}", g(file - packed.data.len()));
+    match xz {
+        Some(xz) => println!("  file                    {:>8}  = {:.3} x xz -9e", g(file), file as f64 / xz as f64),
+        None => println!("  file                    {:>8}", g(file)),
+    }
+    Ok(())
+}
+
+/// Where the bytes go, by part (see breakdown.rs).
+fn report_breakdown(root: &Path, payload: &[u8], image: &[u8], symbols: &Path, packed: &pack::Packed, size: usize) -> Result<(), String> {
+    if !similar_segments(payload, &read(symbols)?) {
+        println!("note: the symbol build differs from the packed one by over 1% (sources changed?)");
+    }
+    let timelines = texts(root, "timeline");
+    let songs = texts(root, "song");
+    let mut parts = breakdown::measure(payload, symbols, &timelines, &songs)?;
+    // The dropped section headers were counted with the ELF headers.
+    let dropped = payload.len() - image.len();
+    parts.entry(breakdown::Part::Headers).and_modify(|n| *n -= dropped.min(*n));
+    // The song is a table of mostly zeros: the overall ratio would
+    // overstate it several times, so its packed cost is measured.
+    let mut measured = std::collections::BTreeMap::new();
+    if let Some(r) = breakdown::symbol_bytes(payload, symbols, "raytro_64k::sound::SONG")? {
+        let mut without = image.to_vec();
+        let n = without.len();
+        without[r.start.min(n)..r.end.min(n)].fill(0);
+        let less = pack::pack_with(&without, &packed.method);
+        measured.insert(breakdown::Part::SongData, packed.data.len().saturating_sub(less.data.len()));
+    }
+    print!("{}", breakdown::table(&parts, &measured, image.len(), packed.data.len(), size));
+    println!("(the {} bytes of section headers after the segments are not packed)", breakdown::grouped(dropped));
     Ok(())
 }
 
@@ -190,7 +240,7 @@ fn lint() -> Result<(), String> {
     std::fs::create_dir_all(&lint_dir).map_err(|e| format!("{}: {e}", lint_dir.display()))?;
     // The stub's build script bakes a packed intro in; an empty one is
     // enough to check its code.
-    let payload = lint_dir.join("payload.lzma");
+    let payload = lint_dir.join("payload.cm");
     if !payload.exists() {
         std::fs::write(&payload, b"").map_err(|e| format!("{}: {e}", payload.display()))?;
     }
@@ -214,7 +264,7 @@ fn lint() -> Result<(), String> {
         &[
             ("RAYTRO_PACKED", payload.as_os_str()),
             ("RAYTRO_UNPACKED_LEN", "0".as_ref()),
-            ("RAYTRO_LZMA_PROPS", "3,0,2".as_ref()),
+            ("RAYTRO_MODEL", "20 6 12 0,1".as_ref()),
             ("RAYTRO_BRANCHES", "none".as_ref()),
         ],
     )?;

@@ -1,52 +1,32 @@
-//! Packing: the ELF is branch-filtered and LZMA-compressed (trying filter and
-//! literal-coder variants), then baked into the unpacker stub; the smallest
+//! Packing: the ELF, branch-filtered or not, is compressed by the
+//! context-mixing model (`cm`, trying the model variants of
+//! [`cm::choices`]), then baked into the unpacker stub; the smallest
 //! finished executable wins. Every candidate is decoded again with the
 //! stub's own decoder before it is used.
 
 use crate::calls;
+use crate::cm;
 use crate::elf::{self, Elf};
-use crate::lzma::{self, Props};
 use std::ops::Range;
 use std::path::Path;
 use std::process::Command;
 
-use liblzma_sys as sys;
-
-/// Raw LZMA1 with a known size and no end marker (liblzma 5.4+).
-const LZMA_FILTER_LZMA1EXT: sys::lzma_vli = 0x4000_0000_0000_0002;
-
-/// How the encoder searches for matches; the decoder does not care.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Search {
-    /// Binary-tree match finder hashing this many bytes (2, 3 or 4).
-    pub bt: u32,
-    /// Matches this long are taken without looking further.
-    pub nice_len: u32,
-}
-
-impl Search {
-    /// liblzma's 9e choice.
-    pub const DEFAULT: Search = Search { bt: 4, nice_len: 273 };
-}
-
-/// How the payload is stored: the filter and the LZMA parameters.
+/// How the payload is stored: the filter and the model.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Method {
-    pub props: Props,
-    pub search: Search,
+    pub model: cm::Choice,
     /// The file range that went through the branch filter (the code).
     pub branches: Option<Range<usize>>,
 }
 
 impl Method {
-    /// Short human-readable form, e.g. `LZMA lc=3 lp=0 pb=0, branch filter on 0x1120..0x9f20`.
+    /// Short human-readable form, e.g. `CM 15 contexts ..., branch filter on 0x1120..0x9f20`.
     pub fn describe(&self) -> String {
-        let (Props { lc, lp, pb }, Search { bt, nice_len }) = (self.props, self.search);
         let filter = match &self.branches {
             None => "no branch filter".to_string(),
             Some(r) => format!("branch filter on {:#x}..{:#x}", r.start, r.end),
         };
-        format!("LZMA lc={lc} lp={lp} pb={pb} (bt{bt}, nice {nice_len}), {filter}")
+        format!("{}, {filter}", self.model.describe())
     }
 }
 
@@ -54,53 +34,6 @@ impl Method {
 pub struct Packed {
     pub method: Method,
     pub data: Vec<u8>,
-}
-
-/// Compresses `data` as a raw LZMA1 stream with the strongest settings:
-/// preset 9e, a dictionary covering the whole input, and `search`. With
-/// `end_marker` the stream ends with one (the classic LZMA1 filter).
-pub fn compress(data: &[u8], props: Props, search: Search, end_marker: bool) -> Result<Vec<u8>, String> {
-    let len = u32::try_from(data.len()).map_err(|_| "payload over 4 GiB")?;
-    // SAFETY: `opts` and `filters` outlive the call; the output buffer is
-    // passed with its true size and liblzma reports how much it filled.
-    unsafe {
-        let mut opts: sys::lzma_options_lzma = std::mem::zeroed();
-        if sys::lzma_lzma_preset(&mut opts, 9 | sys::LZMA_PRESET_EXTREME) != 0 {
-            return Err("liblzma has no preset 9e".into());
-        }
-        opts.dict_size = len.next_power_of_two().max(4096);
-        opts.lc = props.lc;
-        opts.lp = props.lp;
-        opts.pb = props.pb;
-        opts.nice_len = search.nice_len;
-        opts.mf = match search.bt {
-            2 => sys::LZMA_MF_BT2,
-            3 => sys::LZMA_MF_BT3,
-            _ => sys::LZMA_MF_BT4,
-        };
-        opts.ext_size_low = len;
-        let id = if end_marker { sys::LZMA_FILTER_LZMA1 } else { LZMA_FILTER_LZMA1EXT };
-        let filters = [
-            sys::lzma_filter { id, options: (&raw mut opts).cast() },
-            sys::lzma_filter { id: sys::LZMA_VLI_UNKNOWN, options: std::ptr::null_mut() },
-        ];
-        let mut out = vec![0u8; data.len() + data.len() / 2 + 4096];
-        let mut used = 0;
-        let ret = sys::lzma_raw_buffer_encode(
-            filters.as_ptr(),
-            std::ptr::null(),
-            data.as_ptr(),
-            data.len(),
-            out.as_mut_ptr(),
-            &mut used,
-            out.len(),
-        );
-        if ret != sys::LZMA_OK {
-            return Err(format!("liblzma failed to compress (error {ret})"));
-        }
-        out.truncate(used);
-        Ok(out)
-    }
 }
 
 /// What gets packed: the ELF without its section headers and what follows
@@ -123,102 +56,95 @@ fn code_range(payload: &[u8]) -> Result<Range<usize>, String> {
     })
 }
 
-/// Applies `method`'s filter and compresses.
-pub fn pack_with(payload: &[u8], method: &Method) -> Result<Packed, String> {
+/// The payload with `branches` filtered.
+pub fn filtered(payload: &[u8], branches: &Option<Range<usize>>) -> Vec<u8> {
     let mut filtered = payload.to_vec();
-    if let Some(r) = &method.branches {
+    if let Some(r) = branches {
         calls::encode(&mut filtered[r.clone()]);
     }
-    Ok(Packed { method: method.clone(), data: compress(&filtered, method.props, method.search, false)? })
+    filtered
+}
+
+/// Applies `method`'s filter and compresses.
+pub fn pack_with(payload: &[u8], method: &Method) -> Packed {
+    let data = cm::compress(&filtered(payload, &method.branches), method.model.params());
+    Packed { method: method.clone(), data }
 }
 
 /// What the stub does: decode, then undo the filter.
-pub fn unpack(packed: &Packed, len: usize) -> Result<Vec<u8>, lzma::Corrupt> {
-    let Props { lc, lp, .. } = packed.method.props;
-    let mut out = vec![0; len];
-    let mut probs = vec![0; lzma::probs_len(lc, lp)];
-    lzma::decode(&packed.data, &mut out, &mut probs, packed.method.props)?;
+pub fn unpack(packed: &Packed, len: usize) -> Vec<u8> {
+    let mut out = cm::decompress(&packed.data, len, packed.method.model.params());
     if let Some(r) = &packed.method.branches {
         calls::decode(&mut out[r.clone()]);
     }
-    Ok(out)
+    out
 }
 
-/// Two packings, without and with the branch filter. The literal-coder
-/// parameters are those that compress the unfiltered payload best (the
-/// filter barely moves that optimum, and this keeps the search short); then
-/// a few match-finder settings are tried for each (worth ~0.1%). The filter
-/// costs stub code, so the caller builds both and keeps the smaller.
+/// Two packings, without and with the branch filter, each with the model
+/// variant that compresses it best. The filter costs stub code, so the
+/// caller builds both and keeps the smaller file.
 pub fn candidates(payload: &[u8], code: Range<usize>) -> Result<Vec<Packed>, String> {
-    // lc+lp <= 4 is liblzma's limit; pb and lp beyond 2 never pay on x86.
-    let mut grid = Vec::new();
-    for lc in 0..=4 {
-        for lp in 0..=2u32.min(4 - lc) {
-            for pb in 0..=2 {
-                grid.push(Method { props: Props { lc, lp, pb }, search: Search::DEFAULT, branches: None });
-            }
-        }
-    }
-    let props = smallest(parallel_map(&grid, |m| pack_with(payload, m)))?.method.props;
-    let mut all = Vec::new();
+    let mut tries = Vec::new();
     for branches in [None, Some(code)] {
-        let mut tries = Vec::new();
-        for bt in [2, 3, 4] {
-            for nice_len in [128, 273] {
-                tries.push(Method { props, search: Search { bt, nice_len }, branches: branches.clone() });
-            }
+        for model in cm::choices() {
+            tries.push(Method { model, branches: branches.clone() });
         }
-        all.push(smallest(parallel_map(&tries, |m| pack_with(payload, m)))?);
     }
-    for p in &all {
-        if unpack(p, payload.len()).as_deref() != Ok(payload) {
-            return Err(format!("packed payload does not decode back ({})", p.method.describe()));
+    let packed = parallel_map(&tries, |m| pack_with(payload, m));
+    let mut all: Vec<Packed> = Vec::new();
+    for p in packed {
+        match all.iter_mut().find(|b| b.method.branches == p.method.branches) {
+            Some(b) if p.data.len() < b.data.len() => *b = p,
+            Some(_) => {}
+            None => all.push(p),
         }
+    }
+    let checks = parallel_map(&all, |p| unpack(p, payload.len()) == payload);
+    if let Some((p, _)) = all.iter().zip(checks).find(|(_, ok)| !ok) {
+        return Err(format!("packed payload does not decode back ({})", p.method.describe()));
     }
     Ok(all)
 }
 
-/// The shortest packing (the first of equals); errors pass through.
-fn smallest(packings: Vec<Result<Packed, String>>) -> Result<Packed, String> {
-    let mut best: Option<Packed> = None;
-    for p in packings {
-        let p = p?;
-        if best.as_ref().is_none_or(|b| p.data.len() < b.data.len()) {
-            best = Some(p);
-        }
-    }
-    best.ok_or_else(|| "nothing to choose from".to_string())
-}
-
 /// Runs `f` over `items` on all cores, keeping the order.
-fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
+pub fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let chunk = items.len().div_ceil(threads).max(1);
-    std::thread::scope(|s| {
-        let handles: Vec<_> =
-            items.chunks(chunk).map(|c| s.spawn(|| c.iter().map(&f).collect::<Vec<_>>())).collect();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut out: Vec<(usize, R)> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..threads.min(items.len()))
+            .map(|_| {
+                s.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some(item) = items.get(i) else { return done };
+                        done.push((i, f(item)));
+                    }
+                })
+            })
+            .collect();
         handles.into_iter().flat_map(|h| h.join().expect("packer thread panicked")).collect()
-    })
+    });
+    out.sort_by_key(|(i, _)| *i);
+    out.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Builds the stub around `packed` (in `work`, a scratch directory) and
 /// returns the finished executable's bytes.
 pub fn build_stub(root: &Path, work: &Path, packed: &Packed, unpacked_len: usize) -> Result<Vec<u8>, String> {
     std::fs::create_dir_all(work).map_err(|e| format!("{}: {e}", work.display()))?;
-    let stream = work.join("payload.lzma");
+    let stream = work.join("payload.cm");
     // Rewrite only on change so cargo's fingerprint stays fresh.
     if std::fs::read(&stream).ok().as_deref() != Some(&packed.data[..]) {
         std::fs::write(&stream, &packed.data).map_err(|e| format!("{}: {e}", stream.display()))?;
     }
-    let Props { lc, lp, pb } = packed.method.props;
     let branches = match &packed.method.branches {
         None => "none".to_string(),
         Some(r) => format!("{} {}", r.start, r.end),
     };
-    let stub_dir = root.join("packer/stub");
     let target = work.join("target");
     let status = Command::new(std::env::var_os("CARGO").unwrap_or("cargo".into()))
-        .current_dir(&stub_dir)
+        .current_dir(root.join("packer/stub"))
         .args(["build", "--release", "--quiet"])
         .env("CARGO_TARGET_DIR", &target)
         // Absolute addresses are shorter than RIP-relative ones (-64 bytes);
@@ -227,7 +153,7 @@ pub fn build_stub(root: &Path, work: &Path, packed: &Packed, unpacked_len: usize
         .env_remove("RUSTFLAGS")
         .env("RAYTRO_PACKED", &stream)
         .env("RAYTRO_UNPACKED_LEN", unpacked_len.to_string())
-        .env("RAYTRO_LZMA_PROPS", format!("{lc},{lp},{pb}"))
+        .env("RAYTRO_MODEL", packed.method.model.to_env())
         .env("RAYTRO_BRANCHES", branches)
         .status()
         .map_err(|e| format!("cannot run cargo: {e}"))?;

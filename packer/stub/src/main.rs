@@ -1,7 +1,8 @@
 //! Self-extracting front of the 64 KiB executable.
 //!
 //! The packed intro is baked in at build time (see build.rs). At start the
-//! stub decodes it into a zeroed buffer, undoes the branch filter, writes the
+//! stub decodes it (the context-mixing model of cm.rs, its tables in the
+//! bss) into a zeroed buffer, undoes the branch filter, writes the
 //! ELF into an anonymous in-memory file (`memfd_create`) and replaces itself
 //! with it through `execveat(fd, "", argv, envp, AT_EMPTY_PATH)`: arguments,
 //! environment and the exit status pass straight through, and nothing is
@@ -10,15 +11,18 @@
 #![no_main]
 
 mod calls;
-mod lzma;
+mod cm;
 
 use core::arch::{asm, global_asm};
+use core::mem::MaybeUninit;
 
 include!(concat!(env!("OUT_DIR"), "/payload.rs"));
 
 /// The unpacked intro: bss, so it costs no file bytes.
 static mut UNPACKED: [u8; UNPACKED_LEN] = [0; UNPACKED_LEN];
-static mut PROBS: [u16; lzma::probs_len(PROPS.lc, PROPS.lp)] = [0; lzma::probs_len(PROPS.lc, PROPS.lp)];
+/// The model's counters and state: bss too, zero pages until touched.
+static mut SLOTS: [u32; PARAMS.slots()] = [0; PARAMS.slots()];
+static mut MODEL: MaybeUninit<cm::Model<'static>> = MaybeUninit::uninit();
 
 const WRITE: usize = 1;
 const EXIT_GROUP: usize = 231;
@@ -53,26 +57,25 @@ unsafe fn syscall(nr: usize, a: usize, b: usize, c: usize, d: usize, e: usize) -
 }
 
 unsafe extern "C" fn start(stack: *const usize) -> ! {
-    let (out, probs) = (&raw mut UNPACKED, &raw mut PROBS);
+    let (out, slots, model) = (&raw mut UNPACKED, &raw mut SLOTS, &raw mut MODEL);
     // SAFETY: single-threaded; the statics are used only here, and the
     // stack layout is the one the kernel hands every new process.
     unsafe {
-        let (out, probs) = (&mut *out, &mut *probs);
-        if lzma::decode(&PACKED, out, probs, PROPS).is_ok() {
-            if let Some((start, end)) = BRANCHES {
-                calls::decode(&mut out[start..end]);
-            }
-            let name = NAME.as_ptr() as usize;
-            let mut fd = syscall(MEMFD_CREATE, name, MFD_CLOEXEC | MFD_EXEC, 0, 0, 0);
-            if fd < 0 {
-                fd = syscall(MEMFD_CREATE, name, MFD_CLOEXEC, 0, 0, 0);
-            }
-            if fd >= 0 && write_all(fd as usize, out) {
-                let argv = stack.add(1);
-                let envp = argv.add(*stack + 1);
-                let empty = name + NAME.len() - 1;
-                syscall(EXECVEAT, fd as usize, empty, argv as usize, envp as usize, AT_EMPTY_PATH);
-            }
+        let out = &mut *out;
+        cm::decode(&PACKED, out, cm::Model::init(&mut *model, PARAMS, &mut *slots));
+        if let Some((start, end)) = BRANCHES {
+            calls::decode(&mut out[start..end]);
+        }
+        let name = NAME.as_ptr() as usize;
+        let mut fd = syscall(MEMFD_CREATE, name, MFD_CLOEXEC | MFD_EXEC, 0, 0, 0);
+        if fd < 0 {
+            fd = syscall(MEMFD_CREATE, name, MFD_CLOEXEC, 0, 0, 0);
+        }
+        if fd >= 0 && write_all(fd as usize, out) {
+            let argv = stack.add(1);
+            let envp = argv.add(*stack + 1);
+            let empty = name + NAME.len() - 1;
+            syscall(EXECVEAT, fd as usize, empty, argv as usize, envp as usize, AT_EMPTY_PATH);
         }
         syscall(WRITE, 2, FAILED.as_ptr() as usize, FAILED.len(), 0, 0);
         syscall(EXIT_GROUP, 1, 0, 0, 0, 0);
