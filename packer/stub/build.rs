@@ -1,6 +1,6 @@
 //! Bakes the packed intro into the stub: `cargo xtask dist` sets
 //! RAYTRO_PACKED (file of the coded stream), RAYTRO_UNPACKED_LEN,
-//! RAYTRO_MODEL ("BITS LIMIT RATE C,C,...": the model's parameters, see
+//! RAYTRO_MODEL ("BITS LIMIT RATE C,C,... M,M,...": the model's parameters, see
 //! src/cm.rs) and RAYTRO_BRANCHES ("none", or the file
 //! range "START END" that went through the branch filter), and this script turns
 //! them into constants; it also links the stub without libc or start files.
@@ -18,13 +18,15 @@ fn main() {
     let packed_len = fs::metadata(&packed).unwrap_or_else(|e| panic!("{packed}: {e}")).len();
     let unpacked_len: usize = var("RAYTRO_UNPACKED_LEN").parse().expect("RAYTRO_UNPACKED_LEN");
     let model = var("RAYTRO_MODEL");
-    let [bits, limit, rate, contexts] = model.split(' ').collect::<Vec<_>>()[..] else {
-        panic!("RAYTRO_MODEL must be BITS LIMIT RATE C,C,...")
+    let [bits, limit, rate, contexts, mixers] = model.split(' ').collect::<Vec<_>>()[..] else {
+        panic!("RAYTRO_MODEL must be BITS LIMIT RATE C,C,... M,M,...")
     };
     let number = |s: &str| -> u32 { s.parse().unwrap_or_else(|_| panic!("RAYTRO_MODEL: {s:?} is not a number")) };
     let (bits, limit, rate) = (number(bits), number(limit), number(rate));
-    let contexts: Vec<u32> = contexts.split(',').filter(|c| !c.is_empty()).map(number).collect();
-    assert!(contexts.len() <= 24 && contexts.iter().all(|&c| c < 256) && bits <= 26, "RAYTRO_MODEL out of range");
+    let list = |s: &str| -> Vec<u32> { s.split(',').filter(|c| !c.is_empty()).map(number).collect() };
+    let (contexts, mixers) = (list(contexts), list(mixers));
+    assert!(contexts.len() <= 24 && contexts.iter().all(|&c| c < 256), "RAYTRO_MODEL: bad contexts");
+    assert!(mixers.len() <= 4 && mixers.iter().all(|&m| m <= 8) && bits <= 26 && limit < 256, "RAYTRO_MODEL out of range");
     let branches = var("RAYTRO_BRANCHES");
     let filter = match branches.split(' ').collect::<Vec<_>>()[..] {
         ["none"] => "None".to_string(),
@@ -37,7 +39,7 @@ fn main() {
     };
     let generated = format!(
         "const UNPACKED_LEN: usize = {unpacked_len};\n\
-         const PARAMS: cm::Params = cm::Params {{ contexts: &{contexts:?}, table_bits: {bits}, limit: {limit}, rate: {rate} }};\n\
+         const PARAMS: cm::Params = cm::Params {{ contexts: &{contexts:?}, mixers: &{mixers:?}, table_bits: {bits}, limit: {limit}, rate: {rate} }};\n\
          const BRANCHES: Option<(usize, usize)> = {filter};\n\
          static PACKED: [u8; {packed_len}] = *include_bytes!({packed:?});\n"
     );

@@ -3,13 +3,14 @@
 //! encoder that mirrors the stub's decoder, and the pack-time choice of
 //! the model's contexts and rates for a payload.
 
-pub use crate::cm_model::{decode, Model, Params};
+pub use crate::cm_model::{decode, Model, Params, MAX_CONTEXTS};
 use std::mem::MaybeUninit;
 
 /// A model variant the packer may choose: [`Params`] with owned contexts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Choice {
     pub contexts: Vec<u8>,
+    pub mixers: Vec<u8>,
     pub table_bits: u32,
     pub limit: u32,
     pub rate: i32,
@@ -19,23 +20,29 @@ pub struct Choice {
 /// orders 0 to 4, 6 and 8, and sparse masks over the last four bytes.
 pub const CONTEXTS: [u8; 15] = [0x00, 0x01, 0x03, 0x07, 0x0F, 0x1F, 0x3F, 0x7F, 0xFF, 0x02, 0x04, 0x05, 0x06, 0x09, 0x0B];
 
+/// The mixers' weight-set selectors: the current byte's bits, the last
+/// byte, the one before.
+pub const MIXERS: [u8; 3] = [0, 1, 2];
+
 impl Choice {
     /// The model parameters this choice stands for.
     pub fn params(&self) -> Params<'_> {
-        Params { contexts: &self.contexts, table_bits: self.table_bits, limit: self.limit, rate: self.rate }
+        Params { contexts: &self.contexts, mixers: &self.mixers, table_bits: self.table_bits, limit: self.limit, rate: self.rate }
     }
 
-    /// The form the stub's build script reads: `BITS LIMIT RATE C,C,...`.
+    /// The form the stub's build script reads: `BITS LIMIT RATE C,C,... M,M,...`.
     pub fn to_env(&self) -> String {
-        let contexts: Vec<String> = self.contexts.iter().map(|c| c.to_string()).collect();
-        format!("{} {} {} {}", self.table_bits, self.limit, self.rate, contexts.join(","))
+        let list = |v: &[u8]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(",");
+        format!("{} {} {} {} {}", self.table_bits, self.limit, self.rate, list(&self.contexts), list(&self.mixers))
     }
 
     /// Short human-readable form.
     pub fn describe(&self) -> String {
         let contexts: Vec<String> = self.contexts.iter().map(|c| format!("{c:02x}")).collect();
         let (n, bits, limit, rate) = (self.contexts.len(), self.table_bits, self.limit, self.rate);
-        format!("CM {n} contexts [{}], 2^{bits} slots each, counter limit {limit}, mixer rate {rate}", contexts.join(" "))
+        let mixers = self.mixers.iter().map(|m| if *m == 0 { "bits".into() } else { format!("byte {m}") });
+        let mixers = mixers.collect::<Vec<_>>().join(", ");
+        format!("CM {n} contexts [{}], 2^{bits} slots each, counter limit {limit}; mixers by {mixers}, rate {rate}", contexts.join(" "))
     }
 }
 
@@ -45,7 +52,7 @@ pub fn choices() -> Vec<Choice> {
     let mut all = Vec::new();
     for limit in [5, 6, 7] {
         for rate in [10, 14] {
-            all.push(Choice { contexts: CONTEXTS.to_vec(), table_bits: 20, limit, rate });
+            all.push(Choice { contexts: CONTEXTS.to_vec(), mixers: MIXERS.to_vec(), table_bits: 20, limit, rate });
         }
     }
     all
@@ -100,13 +107,85 @@ pub fn decompress(packed: &[u8], len: usize, params: Params) -> Vec<u8> {
 mod tests {
     use super::*;
 
-    const P: Params = Params { contexts: &[0, 1, 3, 7, 15, 0x3f, 0xff, 2, 5], table_bits: 18, limit: 60, rate: 4 };
+    fn noise(len: usize, seed: u64) -> Vec<u8> {
+        let mut rng = raytro_engine::test_support::Rng(seed);
+        (0..len).map(|_| (rng.next_u64() >> 56) as u8).collect()
+    }
+
+    /// Text from a small vocabulary, picked at random: repetitive but not periodic.
+    fn text(len: usize) -> Vec<u8> {
+        let words = ["sphere ", "plane ", "camera ", "at ", "0.25 ", "ease ", "in-out\n", "light ", "12 ", "the "];
+        let mut out = Vec::new();
+        for n in noise(len, 7) {
+            if out.len() >= len {
+                break;
+            }
+            out.extend_from_slice(words[n as usize % words.len()].as_bytes());
+        }
+        out.truncate(len);
+        out
+    }
+
+    fn round_trip(name: &str, data: &[u8], params: Params) -> usize {
+        let packed = compress(data, params);
+        assert!(decompress(&packed, data.len(), params) == data, "{name}: {} bytes do not round-trip", data.len());
+        packed.len()
+    }
 
     #[test]
-    fn round_trips_small_inputs() {
-        for data in [&b""[..], b"a", b"abcabcabcabc", &[0u8; 1000], &[0xFF; 333]] {
-            let packed = compress(data, P);
-            assert_eq!(decompress(&packed, data.len(), P), data);
+    fn round_trips_small_and_degenerate_inputs() {
+        let p = choices()[0].clone();
+        assert_eq!(round_trip("empty", b"", p.params()), 0);
+        assert!(round_trip("one byte", b"a", p.params()) <= 2);
+        round_trip("0xFF", &[0xFF], p.params());
+        round_trip("short", b"abcabcabcabc", p.params());
+        // 100 KB of zeros cost next to nothing; random bytes barely grow.
+        assert!(round_trip("zeros", &vec![0; 100_000], p.params()) < 100);
+        let random = noise(200_000, 3);
+        assert!(round_trip("random", &random, p.params()) < random.len() + random.len() / 50);
+    }
+
+    #[test]
+    fn round_trips_a_mebibyte_of_text_and_a_second_elf() {
+        let p = choices()[0].clone();
+        let t = text(1 << 20);
+        assert!(round_trip("text", &t, p.params()) < t.len() / 5);
+        let ls = std::fs::read("/bin/ls").unwrap();
+        assert!(round_trip("/bin/ls", &ls, p.params()) < ls.len() / 2);
+    }
+
+    #[test]
+    fn round_trips_with_few_or_many_contexts_and_mixers() {
+        let data = [text(30_000), noise(2_000, 5), std::fs::read("/bin/ls").unwrap()[..40_000].to_vec()].concat();
+        let all: Vec<u8> = (0..MAX_CONTEXTS as u8).map(|c| c.wrapping_mul(37)).collect();
+        for (contexts, mixers, table_bits) in [(&[][..], &[][..], 4), (&[0][..], &[0][..], 4), (&all[..], &[0, 1, 2, 8][..], 12)] {
+            let params = Params { contexts, mixers, table_bits, limit: 255, rate: 1 };
+            round_trip("mixed", &data, params);
         }
+    }
+
+    /// The real payload, as `cargo xtask dist` packs it (it builds it first).
+    #[test]
+    fn round_trips_the_presenter() {
+        let elf = crate::root().join("target/release/raytro-64k");
+        let elf = std::fs::read(&elf).unwrap_or_else(|e| panic!("{}: {e}: build it with `cargo xtask dist`", elf.display()));
+        let (image, code) = crate::pack::image(&elf).unwrap();
+        let filtered = crate::pack::filtered(&image, &Some(code));
+        let p = choices()[0].clone();
+        assert!(round_trip("presenter", &filtered, p.params()) < image.len() * 2 / 5);
+    }
+
+    #[test]
+    fn damaged_streams_decode_without_panicking() {
+        let p = choices()[0].clone();
+        let data = text(20_000);
+        let packed = compress(&data, p.params());
+        for cut in [0, 1, 5, packed.len() / 2] {
+            assert!(decompress(&packed[..cut], data.len(), p.params()) != data, "cut at {cut}");
+        }
+        let mut flipped = packed.clone();
+        flipped[packed.len() / 3] ^= 4;
+        assert!(decompress(&flipped, data.len(), p.params()) != data);
+        assert_eq!(decompress(&noise(5000, 9), 30_000, p.params()).len(), 30_000);
     }
 }

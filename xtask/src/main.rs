@@ -22,6 +22,9 @@ use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
+/// The context-mixing model checks its indices here (see `cm_model::at`).
+const CHECKED: bool = true;
+
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
@@ -44,6 +47,7 @@ fn main() -> ExitCode {
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
         Some("cm-try") => cm_try(&args[1..]),
+        Some("cm-search") => cm_search(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -59,15 +63,51 @@ fn main() -> ExitCode {
     }
 }
 
+fn cm_search(args: &[OsString]) -> Result<(), String> {
+    let payload = read(Path::new(&args[0]))?;
+    let (image, code) = pack::image(&payload)?;
+    let mut data = image.clone();
+    calls::encode(&mut data[code]);
+    let mut set: Vec<u8> = cm::CONTEXTS.to_vec();
+    let mixers = cm::MIXERS.to_vec();
+    let size = |ctx: &Vec<u8>| cm::compress(&data, cm::Params { contexts: ctx, mixers: &mixers, table_bits: 18, limit: 5, rate: 10 }).len();
+    let mut best = size(&set);
+    println!("start {best} {set:02x?}");
+    let pool: Vec<u8> = (1..=255u8).filter(|m| m.count_ones() <= 3 || [0x1f, 0x3f, 0x7f, 0xff, 0xfe, 0xfc, 0xf8, 0xf0, 0x0f, 0x3e, 0x1e, 0x7e, 0x33, 0x55, 0xaa, 0xee, 0x77, 0xdd, 0xbb].contains(m)).collect();
+    loop {
+        let mut tries: Vec<Vec<u8>> = Vec::new();
+        for &c in &pool {
+            if !set.contains(&c) && set.len() < cm::MAX_CONTEXTS {
+                let mut s = set.clone();
+                s.push(c);
+                tries.push(s);
+            }
+        }
+        for i in 0..set.len() {
+            let mut s = set.clone();
+            s.remove(i);
+            tries.push(s);
+        }
+        let sizes = pack::parallel_map(&tries, size);
+        let (i, &n) = sizes.iter().enumerate().min_by_key(|(_, n)| **n).unwrap();
+        println!("best try {n} {:02x?}", tries[i]);
+        if n + 40 > best { break; }
+        best = n;
+        set = tries[i].clone();
+    }
+    Ok(())
+}
+
 fn cm_try(args: &[OsString]) -> Result<(), String> {
     let payload = read(Path::new(&args[0]))?;
     let (image, code) = pack::image(&payload)?;
     let nums: Vec<u32> = args[1..].iter().map(|a| u32::from_str_radix(a.to_str().unwrap(), 16).unwrap()).collect();
     let (bits, limit, rate, filt) = (nums[0], nums[1], nums[2] as i32, nums[3]);
-    let ctx: Vec<u8> = nums[4..].iter().map(|&c| c as u8).collect();
+    let ctx: Vec<u8> = nums[4..].iter().filter(|&&c| c < 0x100).map(|&c| c as u8).collect();
+    let mix: Vec<u8> = nums[4..].iter().filter(|&&c| c >= 0x100).map(|&c| (c - 0x100) as u8).collect();
     let mut data = image.clone();
     if filt == 1 { calls::encode(&mut data[code]); }
-    let p = cm::Params { contexts: &ctx, table_bits: bits, limit, rate };
+    let p = cm::Params { contexts: &ctx, mixers: &mix, table_bits: bits, limit, rate };
     let t = std::time::Instant::now();
     let packed = cm::compress(&data, p);
     println!("{} bytes in {:?}", packed.len(), t.elapsed());
@@ -264,7 +304,7 @@ fn lint() -> Result<(), String> {
         &[
             ("RAYTRO_PACKED", payload.as_os_str()),
             ("RAYTRO_UNPACKED_LEN", "0".as_ref()),
-            ("RAYTRO_MODEL", "20 6 12 0,1".as_ref()),
+            ("RAYTRO_MODEL", "20 6 12 0,1 0,1".as_ref()),
             ("RAYTRO_BRANCHES", "none".as_ref()),
         ],
     )?;

@@ -175,113 +175,8 @@ mod tests {
         (0..len).map(|_| (rng.next_u64() >> 56) as u8).collect()
     }
 
-    fn text(len: usize) -> Vec<u8> {
-        let words = ["sphere ", "plane ", "camera ", "at ", "0.25 ", "ease ", "in-out\n", "light ", "12 "];
-        let n = noise(len, 7);
-        let mut out = Vec::new();
-        let mut i = 0;
-        while out.len() < len {
-            out.extend_from_slice(words[n[i % len] as usize % words.len()].as_bytes());
-            i += 1;
-        }
-        out.truncate(len);
-        out
-    }
-
     fn own_elf() -> Vec<u8> {
         std::fs::read(std::env::current_exe().unwrap()).unwrap()
-    }
-
-    const PROPS: Props = Props { lc: 3, lp: 0, pb: 2 };
-
-    fn round_trip(data: &[u8], props: Props) {
-        round_trip_with(data, props, Search::DEFAULT);
-    }
-
-    fn round_trip_with(data: &[u8], props: Props, search: Search) {
-        for end_marker in [false, true] {
-            let packed = compress(data, props, search, end_marker).unwrap();
-            let mut out = vec![0xAA; data.len()];
-            let mut probs = vec![0; lzma::probs_len(props.lc, props.lp)];
-            assert_eq!(lzma::decode(&packed, &mut out, &mut probs, props), Ok(()));
-            assert!(out == data, "{} bytes, {props:?}, end marker {end_marker}", data.len());
-        }
-    }
-
-    #[test]
-    fn decodes_liblzma_streams() {
-        round_trip(&[], PROPS);
-        round_trip(&[42], PROPS);
-        round_trip(&noise(65536, 1), PROPS);
-        round_trip(&vec![0; 65536], PROPS);
-        round_trip(&text(65536), PROPS);
-        round_trip(&noise(1000, 3).repeat(40), PROPS);
-        round_trip(&own_elf(), PROPS);
-    }
-
-    #[test]
-    fn decodes_every_literal_coder_setting() {
-        let data = [text(20000), noise(3000, 9), own_elf()[..30000].to_vec()].concat();
-        for (lc, lp, pb) in [(0, 0, 0), (1, 0, 0), (0, 2, 2), (4, 0, 1), (0, 4, 4), (2, 2, 3)] {
-            round_trip(&data, Props { lc, lp, pb });
-        }
-    }
-
-    #[test]
-    fn decodes_every_match_finder_setting() {
-        let data = [text(20000), own_elf()[..40000].to_vec()].concat();
-        for bt in [2, 3, 4] {
-            for nice_len in [8, 128, 273] {
-                round_trip_with(&data, PROPS, Search { bt, nice_len });
-            }
-        }
-    }
-
-    #[test]
-    fn corrupt_input_is_an_error_not_a_crash() {
-        let data = own_elf()[..65536].to_vec();
-        let packed = compress(&data, PROPS, Search::DEFAULT, false).unwrap();
-        let mut out = vec![0; data.len()];
-        let mut probs = vec![0; lzma::probs_len(3, 0)];
-        let mut decode = |input: &[u8], out: &mut [u8]| lzma::decode(input, out, &mut probs, PROPS);
-        // Truncated streams run out of input before the output is full.
-        for cut in [0, 1, 4, 5, 100, packed.len() / 2, packed.len() - 8] {
-            assert_eq!(decode(&packed[..cut], &mut out), Err(lzma::Corrupt), "cut at {cut}");
-        }
-        // A stream must start with a zero byte.
-        let mut bad = packed.clone();
-        bad[0] = 1;
-        assert_eq!(decode(&bad, &mut out), Err(lzma::Corrupt));
-        // Flipped bits and random streams decode to something or fail, but
-        // must never panic, and damage is seen (error or different bytes);
-        // the last bytes are left alone, as a flip there may not matter.
-        let mut seen = 0;
-        for (i, n) in noise(200, 5).chunks(2).enumerate() {
-            let mut bad = packed.clone();
-            let at = 1 + (i * 97 + n[0] as usize) % (packed.len() * 9 / 10);
-            bad[at] ^= 1 << (n[1] % 8);
-            if decode(&bad, &mut out).is_err() || out != data {
-                seen += 1;
-            }
-            let mut random = noise(packed.len(), i as u64 + 11);
-            random[0] = 0;
-            let _ = decode(&random, &mut out);
-        }
-        assert_eq!(seen, 100);
-        // Asking for far more output than the stream holds runs out of
-        // input (a few extra bytes may still come from the final flush).
-        let mut longer = vec![0; data.len() + 1000];
-        assert_eq!(decode(&packed, &mut longer), Err(lzma::Corrupt));
-    }
-
-    #[test]
-    fn rejects_bad_props() {
-        let mut out = [0; 4];
-        let mut probs = vec![0; lzma::probs_len(3, 0)];
-        let stream = compress(b"abcd", PROPS, Search::DEFAULT, false).unwrap();
-        assert!(lzma::decode(&stream, &mut out, &mut probs, Props { lc: 4, lp: 0, pb: 2 }).is_err());
-        assert!(lzma::decode(&stream, &mut out, &mut probs[..100], PROPS).is_err());
-        assert!(lzma::decode(&stream, &mut out, &mut probs, Props { lc: 3, lp: 0, pb: 5 }).is_err());
     }
 
     #[test]
@@ -306,9 +201,10 @@ mod tests {
     fn branch_filter_helps_on_code() {
         // The code alone: how much else the test binary holds varies.
         let elf = own_elf();
-        let code = elf[code_range(&elf).unwrap()].to_vec();
-        let plain = pack_with(&code, &Method { props: PROPS, search: Search::DEFAULT, branches: None }).unwrap();
-        let filtered = pack_with(&code, &Method { props: PROPS, search: Search::DEFAULT, branches: Some(0..code.len()) }).unwrap();
+        let code = elf[code_range(&elf).unwrap()][..300_000].to_vec();
+        let model = cm::choices().remove(0);
+        let plain = pack_with(&code, &Method { model: model.clone(), branches: None });
+        let filtered = pack_with(&code, &Method { model, branches: Some(0..code.len()) });
         assert!(filtered.data.len() * 100 < plain.data.len() * 99, "{} vs {}", filtered.data.len(), plain.data.len());
     }
 
@@ -318,11 +214,14 @@ mod tests {
         let best = candidates(&elf, 4096..150_000).unwrap();
         assert_eq!(best.len(), 2);
         for p in &best {
-            assert_eq!(unpack(p, elf.len()).unwrap(), elf);
+            assert_eq!(unpack(p, elf.len()), elf);
             assert!(p.data.len() < elf.len() / 2, "{}", p.method.describe());
         }
     }
 
+    /// The stub, built around a packed /bin/sh, runs it from memory with
+    /// its arguments, environment and exit status, and what runs is the
+    /// packed image byte for byte (read back through /proc/PID/exe).
     #[test]
     fn packed_shell_runs_with_its_arguments_environment_and_status() {
         let (sh, code) = image(&std::fs::read("/bin/sh").unwrap()).unwrap();
@@ -333,9 +232,11 @@ mod tests {
             assert!(exe.len() < packed.data.len() + 4096, "stub of {} bytes", exe.len() - packed.data.len());
             let path = work.join(format!("packed-sh-{i}"));
             crate::write_executable(&path, &exe).unwrap();
-            let script = r#"echo "$0|$1|$RAYTRO_TEST|$(readlink /proc/$$/exe)"; exit 7"#;
+            let copy = work.join(format!("unpacked-sh-{i}"));
+            let script = r#"cat /proc/$$/exe > "$2"; echo "$0|$1|$RAYTRO_TEST|$(readlink /proc/$$/exe)"; exit 7"#;
             let out = Command::new(&path)
                 .args(["-c", script, "zero", "one two"])
+                .arg(&copy)
                 .env("RAYTRO_TEST", "env ok")
                 .output()
                 .unwrap();
@@ -343,6 +244,37 @@ mod tests {
             // The shell runs from the in-memory file, not from a path on disk.
             let stdout = String::from_utf8_lossy(&out.stdout);
             assert_eq!(stdout, "zero|one two|env ok|/memfd:raytro-64k (deleted)\n");
+            assert!(std::fs::read(&copy).unwrap() == sh, "the stub unpacked other bytes than it was given");
         }
+    }
+
+    /// `target/dist/raytro-64k` unpacks to exactly the presenter it was
+    /// built from: the running intro's /proc/PID/exe is read back while it
+    /// renders a large frame. Needs `cargo xtask dist` first (as `cargo
+    /// xtask test` does).
+    #[test]
+    fn the_packed_intro_unpacks_to_the_presenter_byte_for_byte() {
+        let root = crate::root();
+        let (packed, elf) = (root.join("target/dist/raytro-64k"), root.join("target/release/raytro-64k"));
+        assert!(packed.exists() && elf.exists(), "build them with `cargo xtask dist` (`cargo xtask test` does)");
+        let (image, _) = image(&std::fs::read(&elf).unwrap()).unwrap();
+        let mut child = Command::new(&packed)
+            .args(["--frame", "40", "4096x4096"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let exe = format!("/proc/{}/exe", child.id());
+        let start = std::time::Instant::now();
+        let running = loop {
+            let target = std::fs::read_link(&exe).map(|p| p.display().to_string()).unwrap_or_default();
+            if target.starts_with("/memfd:raytro-64k") {
+                break std::fs::read(&exe);
+            }
+            assert!(start.elapsed().as_secs() < 30, "the intro never ran from memory ({target})");
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        };
+        let _ = child.kill();
+        let _ = child.wait();
+        assert!(running.unwrap() == image, "the running intro differs from {}", elf.display());
     }
 }

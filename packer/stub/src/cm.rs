@@ -16,6 +16,10 @@
 
 /// Most context models a model may have.
 pub const MAX_CONTEXTS: usize = 24;
+/// Most mixers a model may have.
+pub const MAX_MIXERS: usize = 4;
+/// A mixer's inputs: one per context and a bias (the last).
+const INPUTS: usize = MAX_CONTEXTS + 1;
 /// Slots of one hash line: the 15 partial-nibble states (index 0 unused).
 const LINE: usize = 16;
 
@@ -24,9 +28,13 @@ const LINE: usize = 16;
 pub struct Params<'a> {
     /// One context model per entry: bit `j` selects the byte `j + 1` back.
     pub contexts: &'a [u8],
+    /// One mixer per entry, by what selects its weight set: 0 the bits of
+    /// the current byte so far, `k` the byte `k` back. Their outputs are
+    /// averaged.
+    pub mixers: &'a [u8],
     /// log2 of the slots per context model.
     pub table_bits: u32,
-    /// Counters adapt at 1/(n + 1.5) until `n` reaches this (then stay there).
+    /// Counters adapt at 1/(n + 1.5) until `n` reaches this (at most 255).
     pub limit: u32,
     /// Mixer learning rate.
     pub rate: i32,
@@ -53,16 +61,17 @@ fn squash(x: i32) -> i32 {
 }
 
 /// The model's state: counters, mixer weights, the SSE table and the
-/// byte history. Tables are sized for [`MAX_CONTEXTS`] so that the state
-/// needs no allocator; the counters live in the caller's zeroed slice.
+/// byte history. Tables are sized for [`MAX_CONTEXTS`] and [`MAX_MIXERS`]
+/// so that the state needs no allocator; the counters live in the
+/// caller's zeroed slice.
 pub struct Model<'a> {
     params: Params<'a>,
     slots: &'a mut [u32],
     /// Logit of each 12-bit probability, the inverse of `squash`.
     stretch: [i16; 4096],
-    rates: [u16; 1024],
-    /// 256 weight sets (by partial byte) of MAX_CONTEXTS + 1 weights.
-    weights: [[i32; MAX_CONTEXTS + 1]; 256],
+    rates: [u16; 256],
+    /// Per mixer, 256 weight sets of one weight per input.
+    weights: [[[i32; INPUTS]; 256]; MAX_MIXERS],
     /// SSE: 33 buckets by logit, for each partial byte and previous byte.
     sse: [[u16; 33]; 65536],
     masks: [u64; MAX_CONTEXTS],
@@ -70,12 +79,16 @@ pub struct Model<'a> {
     hashes: [u64; MAX_CONTEXTS],
     lines: [usize; MAX_CONTEXTS],
     checks: [u8; MAX_CONTEXTS],
-    inputs: [i32; MAX_CONTEXTS + 1],
+    inputs: [i32; INPUTS],
+    /// Per mixer: the weight set of this bit and its output (a logit).
+    selected: [usize; MAX_MIXERS],
+    mixed: [i32; MAX_MIXERS],
     /// The last eight bytes, the latest in the low byte.
     history: u64,
     /// The current byte's bits so far behind a leading 1.
     partial: u32,
-    mixed: i32,
+    /// 1 / mixers in 16 bits.
+    average: u32,
     sse_at: usize,
     sse_w: i32,
     p: i32,
@@ -85,6 +98,7 @@ impl<'a> Model<'a> {
     /// Fills `model` in place (it is too large to move around cheaply) for
     /// `params`; `slots` must hold [`Params::slots`] zeros.
     pub fn init<'m>(model: &'m mut core::mem::MaybeUninit<Model<'a>>, params: Params<'a>, slots: &'a mut [u32]) -> &'m mut Model<'a> {
+        assert!(slots.len() >= params.slots() && params.contexts.len() <= MAX_CONTEXTS && params.mixers.len() <= MAX_MIXERS);
         // SAFETY: every field is an integer array or a reference; the
         // references are written before use and the rest is zeroed.
         let m = unsafe {
@@ -94,27 +108,32 @@ impl<'a> Model<'a> {
             core::ptr::addr_of_mut!((*p).slots).write(slots);
             &mut *p
         };
-        let mut prev = 0;
-        for x in -2047..=2047 {
-            let v = squash(x) as usize;
-            m.stretch[prev..=v].fill(x as i16);
-            prev = v + 1;
+        // stretch(p) is the least logit that squashes to p or more.
+        let mut x = -2047;
+        for (p, s) in m.stretch.iter_mut().enumerate() {
+            while x < 2047 && squash(x) < p as i32 {
+                x += 1;
+            }
+            *s = x as i16;
         }
-        m.stretch[prev..].fill(2047);
         for (n, r) in m.rates.iter_mut().enumerate() {
             *r = (131072 / (2 * n as u32 + 3)) as u16;
         }
-        for set in m.weights.iter_mut() {
-            set.fill((1 << 16) / 4);
-        }
+        m.weights.as_flattened_mut().as_flattened_mut().fill((1 << 16) / 4);
         for row in m.sse.iter_mut() {
             for (j, v) in row.iter_mut().enumerate() {
                 *v = (squash((j as i32 - 16) * 128) * 16) as u16;
             }
         }
-        for (i, &c) in params.contexts.iter().enumerate() {
-            m.masks[i] = (0..8).filter(|j| c >> j & 1 == 1).map(|j| 0xFF << (8 * j)).sum();
+        for (mask, &c) in m.masks.iter_mut().zip(params.contexts) {
+            for j in 0..8 {
+                if c >> j & 1 == 1 {
+                    *mask |= 0xFF << (8 * j);
+                }
+            }
         }
+        m.average = 65536 / (params.mixers.len() as u32).max(1);
+        m.inputs[MAX_CONTEXTS] = 256;
         m.partial = 1;
         m.next_byte();
         m.predict();
@@ -128,24 +147,24 @@ impl<'a> Model<'a> {
 
     /// Learns the coded bit and predicts the next one.
     pub fn update(&mut self, bit: u32) {
-        let n = self.params.contexts.len();
         let nib = self.nibble();
         let target = (bit as i32) << 16;
-        for i in 0..n {
-            let s = &mut self.slots[self.lines[i] + nib];
-            let (p, count) = counter(*s, self.checks[i]);
-            let p = p + (((target - p) * self.rates[count as usize] as i32) >> 16);
+        for i in 0..self.contexts() {
+            let (line, check) = (self.lines[i], self.checks[i]);
+            let s = at_mut(self.slots, line + nib);
+            let (p, count) = counter(*s, check);
+            let p = p + (((target - p) * self.rates[count as usize & 255] as i32) >> 16);
             let count = (count + 1).min(self.params.limit);
-            *s = (p as u32) << 16 | (self.checks[i] as u32) << 8 | count;
+            *s = (p as u32) << 16 | (check as u32) << 8 | count;
         }
-        let err = ((bit as i32) << 12) - squash(self.mixed);
-        let w = &mut self.weights[self.partial as usize];
-        for (w, x) in w[..=n].iter_mut().zip(&self.inputs) {
-            *w += (x * err * self.params.rate) >> 14;
+        for j in 0..self.params.mixers.len().min(MAX_MIXERS) {
+            let err = ((bit as i32) << 12) - squash(self.mixed[j]);
+            for (w, x) in self.weights[j][self.selected[j] & 255].iter_mut().zip(&self.inputs) {
+                *w += (x * err * self.params.rate) >> 14;
+            }
         }
-        let target = (bit << 16) as i32;
         for j in [self.sse_at, self.sse_at + 1] {
-            let v = &mut self.sse.as_flattened_mut()[j];
+            let v = at_mut(self.sse.as_flattened_mut(), j);
             *v = (*v as i32 + ((target - *v as i32) >> 6)) as u16;
         }
         self.partial = self.partial << 1 | bit;
@@ -159,15 +178,25 @@ impl<'a> Model<'a> {
         self.predict();
     }
 
+    /// How many context models there are.
+    fn contexts(&self) -> usize {
+        self.params.contexts.len().min(MAX_CONTEXTS)
+    }
+
     /// The current state's index within a line (1..15): the nibble's bits
     /// so far behind a leading 1.
     fn nibble(&self) -> usize {
         let p = self.partial as usize;
-        if p < 16 { p } else { let k = p.ilog2() - 4; 1 << k | p & ((1 << k) - 1) }
+        if p < 16 {
+            p
+        } else {
+            let k = p.ilog2() - 4;
+            1 << k | p & ((1 << k) - 1)
+        }
     }
 
     fn next_byte(&mut self) {
-        for i in 0..self.params.contexts.len() {
+        for i in 0..self.contexts() {
             let h = (self.history & self.masks[i]).wrapping_add(i as u64 + 1);
             self.hashes[i] = h.wrapping_mul(0x9E37_79B9_7F4A_7C15);
         }
@@ -176,31 +205,60 @@ impl<'a> Model<'a> {
 
     fn next_nibble(&mut self) {
         let bits = self.params.table_bits;
-        for i in 0..self.params.contexts.len() {
+        for i in 0..self.contexts() {
             let h = (self.hashes[i] ^ self.partial as u64).wrapping_mul(0xD6E8_FEB8_6659_FD93);
-            let line = (h >> (64 - bits)) as usize & !(LINE - 1);
-            self.lines[i] = (i << bits) + line;
+            self.lines[i] = (i << bits) + ((h >> (64 - bits)) as usize & !(LINE - 1));
             self.checks[i] = (h >> 8) as u8;
         }
     }
 
     fn predict(&mut self) {
-        let n = self.params.contexts.len();
         let nib = self.nibble();
-        for i in 0..n {
-            let (p, _) = counter(self.slots[self.lines[i] + nib], self.checks[i]);
-            self.inputs[i] = self.stretch[(p >> 4) as usize] as i32;
+        for i in 0..self.contexts() {
+            let (p, _) = counter(*at(self.slots, self.lines[i] + nib), self.checks[i]);
+            self.inputs[i] = self.stretch[(p >> 4) as usize & 4095] as i32;
         }
-        self.inputs[n] = 256;
-        let w = &self.weights[self.partial as usize];
-        let dot: i64 = w[..=n].iter().zip(&self.inputs).map(|(&w, &x)| w as i64 * x as i64).sum();
-        self.mixed = (dot >> 16).clamp(-2047, 2047) as i32;
-        let st = self.mixed + 2048;
+        let mut sum = 0;
+        for j in 0..self.params.mixers.len().min(MAX_MIXERS) {
+            let by = self.params.mixers[j] as u32;
+            let set = if by == 0 { self.partial as usize } else { (self.history >> ((8 * by - 8) & 63)) as usize } & 255;
+            self.selected[j] = set;
+            let dot: i64 = self.weights[j][set].iter().zip(&self.inputs).map(|(&w, &x)| w as i64 * x as i64).sum();
+            self.mixed[j] = (dot >> 16).clamp(-2047, 2047) as i32;
+            sum += self.mixed[j];
+        }
+        let mixed = (sum * self.average as i32) >> 16;
+        let st = mixed + 2048;
         self.sse_w = st & 127;
-        self.sse_at = ((self.partial as usize) << 8 | (self.history & 0xFF) as usize) * 33 + (st >> 7) as usize;
+        self.sse_at = ((self.partial as usize & 255) << 8 | (self.history & 0xFF) as usize) * 33 + (st >> 7) as usize;
         let t = self.sse.as_flattened();
-        let refined = (t[self.sse_at] as i32 * (128 - self.sse_w) + t[self.sse_at + 1] as i32 * self.sse_w) >> 11;
-        self.p = ((squash(self.mixed) + 3 * refined) >> 2).clamp(1, 4095);
+        let refined = (*at(t, self.sse_at) as i32 * (128 - self.sse_w) + *at(t, self.sse_at + 1) as i32 * self.sse_w) >> 11;
+        self.p = ((squash(mixed) + 3 * refined) >> 2).clamp(1, 4095);
+    }
+}
+
+/// `s[i]`, for an index in range by construction: checked in the xtask
+/// (whose tests would catch a bad one), trusted in the stub, where a check
+/// costs code and can never fail.
+#[inline(always)]
+fn at<T>(s: &[T], i: usize) -> &T {
+    if super::CHECKED {
+        &s[i]
+    } else {
+        // SAFETY: the callers' indices are in range by construction (lines
+        // lie within the slots `init` checked, SSE buckets within the table).
+        unsafe { s.get_unchecked(i) }
+    }
+}
+
+/// `&mut s[i]`, as [`at`].
+#[inline(always)]
+fn at_mut<T>(s: &mut [T], i: usize) -> &mut T {
+    if super::CHECKED {
+        &mut s[i]
+    } else {
+        // SAFETY: as in `at`.
+        unsafe { s.get_unchecked_mut(i) }
     }
 }
 

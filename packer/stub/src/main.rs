@@ -18,6 +18,10 @@ use core::mem::MaybeUninit;
 
 include!(concat!(env!("OUT_DIR"), "/payload.rs"));
 
+/// The model trusts its indices here (see `cm::at`): they are in range by
+/// construction, and checks would cost code.
+const CHECKED: bool = false;
+
 /// The unpacked intro: bss, so it costs no file bytes.
 static mut UNPACKED: [u8; UNPACKED_LEN] = [0; UNPACKED_LEN];
 /// The model's counters and state: bss too, zero pages until touched.
