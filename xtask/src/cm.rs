@@ -16,13 +16,15 @@ pub struct Choice {
     pub rate: i32,
 }
 
-/// The contexts found best on the presenter (docs/64k.md has the search):
-/// orders 0 to 4, 6 and 8, and sparse masks over the last four bytes.
-pub const CONTEXTS: [u8; 15] = [0x00, 0x01, 0x03, 0x07, 0x0F, 0x1F, 0x3F, 0x7F, 0xFF, 0x02, 0x04, 0x05, 0x06, 0x09, 0x0B];
+/// The contexts found best on the presenter by a greedy search (`cargo
+/// xtask cm-search`, docs/64k.md): orders 0 to 4, 6 and 8, and sparse
+/// masks (bit `j`: the byte `j + 1` back).
+pub const CONTEXTS: [u8; 19] =
+    [0x00, 0x01, 0x03, 0x07, 0x0F, 0x1F, 0x3F, 0x7F, 0xFF, 0x02, 0x04, 0x05, 0x06, 0x09, 0x0B, 0xC1, 0x88, 0x31, 0x0C];
 
-/// The mixers' weight-set selectors: the current byte's bits, the last
-/// byte, the one before.
-pub const MIXERS: [u8; 3] = [0, 1, 2];
+/// The mixers' weight-set selectors: the current byte's bits, and each of
+/// the last three bytes.
+pub const MIXERS: [u8; 4] = [0, 1, 2, 3];
 
 impl Choice {
     /// The model parameters this choice stands for.
@@ -50,12 +52,44 @@ impl Choice {
 /// the mixer's rate around the values best on the presenter.
 pub fn choices() -> Vec<Choice> {
     let mut all = Vec::new();
-    for limit in [5, 6, 7] {
-        for rate in [10, 14] {
-            all.push(Choice { contexts: CONTEXTS.to_vec(), mixers: MIXERS.to_vec(), table_bits: 20, limit, rate });
+    for limit in [4, 5] {
+        for rate in [10, 12] {
+            all.push(Choice { contexts: CONTEXTS.to_vec(), mixers: MIXERS.to_vec(), table_bits: 19, limit, rate });
         }
     }
     all
+}
+
+/// Greedy search for the contexts of `data`, from [`CONTEXTS`]: each round
+/// tries adding every mask of up to three bytes (and a few denser ones) and
+/// removing each context, keeps the best change while it saves over 40
+/// bytes, and prints it. At 2^18 slots per context, for speed.
+pub fn search(data: &[u8]) {
+    let base = choices().remove(0);
+    let size = |contexts: &Vec<u8>| compress(data, Params { contexts, table_bits: 18, ..base.params() }).len();
+    let mut set = CONTEXTS.to_vec();
+    let mut best = size(&set);
+    println!("start: {best} bytes with {set:02x?}");
+    let dense = [0x0F, 0x1E, 0x1F, 0x33, 0x3E, 0x3F, 0x55, 0x77, 0x7E, 0x7F, 0xAA, 0xBB, 0xDD, 0xEE, 0xF0, 0xF8, 0xFC, 0xFE, 0xFF];
+    let pool: Vec<u8> = (0..=255u8).filter(|m| m.count_ones() <= 3 || dense.contains(m)).collect();
+    loop {
+        let mut tries: Vec<Vec<u8>> = Vec::new();
+        for &c in pool.iter().filter(|c| !set.contains(c) && set.len() < MAX_CONTEXTS) {
+            tries.push([&set[..], &[c]].concat());
+        }
+        for i in 0..set.len() {
+            let mut fewer = set.clone();
+            fewer.remove(i);
+            tries.push(fewer);
+        }
+        let sizes = crate::pack::parallel_map(&tries, size);
+        let Some((i, &n)) = sizes.iter().enumerate().min_by_key(|(_, n)| **n) else { return };
+        println!("best change: {n} bytes with {:02x?}", tries[i]);
+        if n + 40 > best {
+            return;
+        }
+        (best, set) = (n, tries[i].clone());
+    }
 }
 
 /// A fresh model over fresh counters, on the heap (it is several MB).

@@ -28,11 +28,12 @@ const CHECKED: bool = true;
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
-const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test | cargo xtask lint
+const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | test | lint | cm-search [ELF]
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
   test             dist, then cargo test --release --workspace; fails if either does
-  lint             clippy, warnings as errors, on the workspace, intro64k and the stub";
+  lint             clippy, warnings as errors, on the workspace, intro64k and the stub
+  cm-search [ELF]  search the packer's contexts for intro64k (or ELF): slow, prints each round";
 
 fn main() -> ExitCode {
     let args: Vec<OsString> = std::env::args_os().skip(1).collect();
@@ -46,8 +47,8 @@ fn main() -> ExitCode {
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
-        Some("cm-try") => cm_try(&args[1..]),
         Some("cm-search") => cm_search(&args[1..]),
+        Some("cm-try") => cm_try(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -63,54 +64,25 @@ fn main() -> ExitCode {
     }
 }
 
-fn cm_search(args: &[OsString]) -> Result<(), String> {
-    let payload = read(Path::new(&args[0]))?;
-    let (image, code) = pack::image(&payload)?;
-    let mut data = image.clone();
-    calls::encode(&mut data[code]);
-    let mut set: Vec<u8> = cm::CONTEXTS.to_vec();
-    let mixers = cm::MIXERS.to_vec();
-    let size = |ctx: &Vec<u8>| cm::compress(&data, cm::Params { contexts: ctx, mixers: &mixers, table_bits: 18, limit: 5, rate: 10 }).len();
-    let mut best = size(&set);
-    println!("start {best} {set:02x?}");
-    let pool: Vec<u8> = (1..=255u8).filter(|m| m.count_ones() <= 3 || [0x1f, 0x3f, 0x7f, 0xff, 0xfe, 0xfc, 0xf8, 0xf0, 0x0f, 0x3e, 0x1e, 0x7e, 0x33, 0x55, 0xaa, 0xee, 0x77, 0xdd, 0xbb].contains(m)).collect();
-    loop {
-        let mut tries: Vec<Vec<u8>> = Vec::new();
-        for &c in &pool {
-            if !set.contains(&c) && set.len() < cm::MAX_CONTEXTS {
-                let mut s = set.clone();
-                s.push(c);
-                tries.push(s);
-            }
-        }
-        for i in 0..set.len() {
-            let mut s = set.clone();
-            s.remove(i);
-            tries.push(s);
-        }
-        let sizes = pack::parallel_map(&tries, size);
-        let (i, &n) = sizes.iter().enumerate().min_by_key(|(_, n)| **n).unwrap();
-        println!("best try {n} {:02x?}", tries[i]);
-        if n + 40 > best { break; }
-        best = n;
-        set = tries[i].clone();
-    }
+fn cm_try(args: &[OsString]) -> Result<(), String> {
+    let (image, code) = pack::image(&read(Path::new(&args[0]))?)?;
+    let data = pack::filtered(&image, &Some(code));
+    let nums: Vec<u32> = args[1..].iter().map(|a| a.to_str().unwrap().parse().unwrap()).collect();
+    let c = cm::choices().remove(0);
+    let p = cm::Params { table_bits: nums[0], limit: nums[1], rate: nums[2] as i32, ..c.params() };
+    println!("{} bytes", cm::compress(&data, p).len());
     Ok(())
 }
 
-fn cm_try(args: &[OsString]) -> Result<(), String> {
-    let payload = read(Path::new(&args[0]))?;
-    let (image, code) = pack::image(&payload)?;
-    let nums: Vec<u32> = args[1..].iter().map(|a| u32::from_str_radix(a.to_str().unwrap(), 16).unwrap()).collect();
-    let (bits, limit, rate, filt) = (nums[0], nums[1], nums[2] as i32, nums[3]);
-    let ctx: Vec<u8> = nums[4..].iter().filter(|&&c| c < 0x100).map(|&c| c as u8).collect();
-    let mix: Vec<u8> = nums[4..].iter().filter(|&&c| c >= 0x100).map(|&c| (c - 0x100) as u8).collect();
-    let mut data = image.clone();
-    if filt == 1 { calls::encode(&mut data[code]); }
-    let p = cm::Params { contexts: &ctx, mixers: &mix, table_bits: bits, limit, rate };
-    let t = std::time::Instant::now();
-    let packed = cm::compress(&data, p);
-    println!("{} bytes in {:?}", packed.len(), t.elapsed());
+/// `cm-search [ELF]`: the greedy context search behind [`cm::CONTEXTS`].
+fn cm_search(args: &[OsString]) -> Result<(), String> {
+    let path = match args {
+        [] => build_presenter(&root(), &root().join("target"), true)?,
+        [path] => PathBuf::from(path),
+        _ => return Err(format!("cm-search takes at most one ELF\n{USAGE}")),
+    };
+    let (image, code) = pack::image(&read(&path)?)?;
+    cm::search(&pack::filtered(&image, &Some(code)));
     Ok(())
 }
 

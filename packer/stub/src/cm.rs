@@ -18,7 +18,7 @@
 pub const MAX_CONTEXTS: usize = 24;
 /// Most mixers a model may have.
 pub const MAX_MIXERS: usize = 4;
-/// A mixer's inputs: one per context and a bias (the last).
+/// A mixer's inputs: one per context and a bias (after them).
 const INPUTS: usize = MAX_CONTEXTS + 1;
 /// Slots of one hash line: the 15 partial-nibble states (index 0 unused).
 const LINE: usize = 16;
@@ -133,7 +133,6 @@ impl<'a> Model<'a> {
             }
         }
         m.average = 65536 / (params.mixers.len() as u32).max(1);
-        m.inputs[MAX_CONTEXTS] = 256;
         m.partial = 1;
         m.next_byte();
         m.predict();
@@ -157,9 +156,10 @@ impl<'a> Model<'a> {
             let count = (count + 1).min(self.params.limit);
             *s = (p as u32) << 16 | (check as u32) << 8 | count;
         }
+        let n = self.contexts();
         for j in 0..self.params.mixers.len().min(MAX_MIXERS) {
             let err = ((bit as i32) << 12) - squash(self.mixed[j]);
-            for (w, x) in self.weights[j][self.selected[j] & 255].iter_mut().zip(&self.inputs) {
+            for (w, x) in self.weights[j][self.selected[j] & 255].iter_mut().zip(&self.inputs[..=n]) {
                 *w += (x * err * self.params.rate) >> 14;
             }
         }
@@ -218,12 +218,14 @@ impl<'a> Model<'a> {
             let (p, _) = counter(*at(self.slots, self.lines[i] + nib), self.checks[i]);
             self.inputs[i] = self.stretch[(p >> 4) as usize & 4095] as i32;
         }
+        let n = self.contexts();
+        self.inputs[n] = 256;
         let mut sum = 0;
         for j in 0..self.params.mixers.len().min(MAX_MIXERS) {
             let by = self.params.mixers[j] as u32;
             let set = if by == 0 { self.partial as usize } else { (self.history >> ((8 * by - 8) & 63)) as usize } & 255;
             self.selected[j] = set;
-            let dot: i64 = self.weights[j][set].iter().zip(&self.inputs).map(|(&w, &x)| w as i64 * x as i64).sum();
+            let dot: i64 = self.weights[j][set].iter().zip(&self.inputs[..=n]).map(|(&w, &x)| w as i64 * x as i64).sum();
             self.mixed[j] = (dot >> 16).clamp(-2047, 2047) as i32;
             sum += self.mixed[j];
         }
@@ -264,6 +266,7 @@ fn at_mut<T>(s: &mut [T], i: usize) -> &mut T {
 
 /// A slot's probability (16 bits) and count; a slot of another context
 /// (its check byte differs) or a fresh one reads as one half, never seen.
+#[inline(always)]
 fn counter(slot: u32, check: u8) -> (i32, u32) {
     if slot & 0xFF == 0 || (slot >> 8) as u8 != check { (1 << 15, 0) } else { ((slot >> 16) as i32, slot & 0xFF) }
 }
