@@ -72,8 +72,8 @@ pub struct Model<'a> {
     rates: [u16; 256],
     /// Per mixer, 256 weight sets of one weight per input.
     weights: [[[i32; INPUTS]; 256]; MAX_MIXERS],
-    /// SSE: 33 buckets by logit, for each partial byte and previous byte.
-    sse: [[u16; 33]; 65536],
+    /// SSE: 33 buckets by logit, for each partial byte.
+    sse: [[u16; 33]; 256],
     masks: [u64; MAX_CONTEXTS],
     /// Per context: hash of the masked history, then of the line's nibble.
     hashes: [u64; MAX_CONTEXTS],
@@ -232,7 +232,7 @@ impl<'a> Model<'a> {
         let mixed = (sum * self.average as i32) >> 16;
         let st = mixed + 2048;
         self.sse_w = st & 127;
-        self.sse_at = ((self.partial as usize & 255) << 8 | (self.history & 0xFF) as usize) * 33 + (st >> 7) as usize;
+        self.sse_at = (self.partial as usize & 255) * 33 + (st >> 7) as usize;
         let t = self.sse.as_flattened();
         let refined = (*at(t, self.sse_at) as i32 * (128 - self.sse_w) + *at(t, self.sse_at + 1) as i32 * self.sse_w) >> 11;
         self.p = ((squash(mixed) + 3 * refined) >> 2).clamp(1, 4095);

@@ -25,11 +25,17 @@ const CHECKED: bool = false;
 /// The unpacked intro: bss, so it costs no file bytes.
 static mut UNPACKED: [u8; UNPACKED_LEN] = [0; UNPACKED_LEN];
 /// The model's counters and state: bss too, zero pages until touched.
-static mut SLOTS: [u32; PARAMS.slots()] = [0; PARAMS.slots()];
+/// The counters are reached at random, so they are aligned for huge pages
+/// (fewer page faults and TLB misses: the unpacking takes ~half the time).
+static mut SLOTS: Huge = Huge([0; PARAMS.slots()]);
+#[repr(C, align(2097152))]
+struct Huge([u32; PARAMS.slots()]);
 static mut MODEL: MaybeUninit<cm::Model<'static>> = MaybeUninit::uninit();
 
 const WRITE: usize = 1;
 const EXIT_GROUP: usize = 231;
+const MADVISE: usize = 28;
+const MADV_HUGEPAGE: usize = 14;
 const MEMFD_CREATE: usize = 319;
 const EXECVEAT: usize = 322;
 const MFD_CLOEXEC: usize = 1;
@@ -65,8 +71,10 @@ unsafe extern "C" fn start(stack: *const usize) -> ! {
     // SAFETY: single-threaded; the statics are used only here, and the
     // stack layout is the one the kernel hands every new process.
     unsafe {
-        let out = &mut *out;
-        cm::decode(&PACKED, out, cm::Model::init(&mut *model, PARAMS, &mut *slots));
+        let (out, slots) = (&mut *out, &mut (*slots).0);
+        // A hint: without it (THP off) the pages are small, nothing else.
+        syscall(MADVISE, slots.as_ptr() as usize, size_of_val(slots), MADV_HUGEPAGE, 0, 0);
+        cm::decode(&PACKED, out, cm::Model::init(&mut *model, PARAMS, slots));
         if let Some((start, end)) = BRANCHES {
             calls::decode(&mut out[start..end]);
         }
