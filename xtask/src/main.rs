@@ -48,7 +48,6 @@ fn main() -> ExitCode {
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
         Some("cm-search") => cm_search(&args[1..]),
-        Some("cm-try") => cm_try(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
@@ -62,16 +61,6 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
-}
-
-fn cm_try(args: &[OsString]) -> Result<(), String> {
-    let (image, code) = pack::image(&read(Path::new(&args[0]))?)?;
-    let data = pack::filtered(&image, &Some(code));
-    let nums: Vec<u32> = args[1..].iter().map(|a| a.to_str().unwrap().parse().unwrap()).collect();
-    let c = cm::choices().remove(0);
-    let p = cm::Params { table_bits: nums[0], limit: nums[1], rate: nums[2] as i32, ..c.params() };
-    println!("{} bytes", cm::compress(&data, p).len());
-    Ok(())
 }
 
 /// `cm-search [ELF]`: the greedy context search behind [`cm::CONTEXTS`].
@@ -128,7 +117,7 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     let payload = read(&payload_path)?;
     elf::Elf::parse(&payload).map_err(|e| format!("{}: {e}", payload_path.display()))?;
     let (image, code) = pack::image(&payload)?;
-    let (exe, packed) = smallest_file(&root, &out_dir, &image, code.clone())?;
+    let (exe, packed, tried) = smallest_file(&root, &out_dir, &image, code.clone())?;
     let exe_path = out_dir.join("raytro-64k");
     write_executable(&exe_path, &exe)?;
 
@@ -136,6 +125,9 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     // is not interleaved with cargo's progress.
     let symbols = if from_presenter { Some(build_presenter(&root, &out_dir.join("symbols"), false)?) } else { None };
     report_packing(&payload_path, &payload, &image, code, &packed, exe.len())?;
+    for (method, stream, file) in &tried {
+        println!("  tried: {stream} + stub = {file} bytes with {method}");
+    }
     let size = exe.len();
     println!("{}: {} bytes", exe_path.strip_prefix(&root).unwrap_or(&exe_path).display(), breakdown::grouped(size));
     if size <= BUDGET {
@@ -152,18 +144,24 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     Ok(())
 }
 
+/// A packing tried: its method, stream and file sizes.
+type Tried = (String, usize, usize);
+
 /// Packs `image` every candidate way, builds a stub around each, and
-/// returns the smallest executable with its packing.
-fn smallest_file(root: &Path, out_dir: &Path, image: &[u8], code: std::ops::Range<usize>) -> Result<(Vec<u8>, pack::Packed), String> {
+/// returns the smallest executable with its packing, and what was tried.
+fn smallest_file(root: &Path, out_dir: &Path, image: &[u8], code: std::ops::Range<usize>) -> Result<(Vec<u8>, pack::Packed, Vec<Tried>), String> {
     let mut best: Option<(Vec<u8>, pack::Packed)> = None;
+    let mut tried = Vec::new();
     for packed in pack::candidates(image, code)? {
         let dir = if packed.method.branches.is_some() { "filtered" } else { "plain" };
         let exe = pack::build_stub(root, &out_dir.join("stub").join(dir), &packed, image.len())?;
+        tried.push((packed.method.describe(), packed.data.len(), exe.len()));
         if best.as_ref().is_none_or(|(b, _)| exe.len() < b.len()) {
             best = Some((exe, packed));
         }
     }
-    best.ok_or_else(|| "no packing method".into())
+    let (exe, packed) = best.ok_or("no packing method")?;
+    Ok((exe, packed, tried))
 }
 
 /// The packing against its references, in one table: the ELF, `xz -9e` of

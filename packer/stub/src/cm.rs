@@ -4,9 +4,10 @@
 //! context model hashes some of the last eight bytes (a byte mask, so sparse
 //! contexts come free) with the bits of the current byte seen so far into
 //! its own table of adaptive counters; the counters' predictions are mixed
-//! in the logistic domain by an online mixer (weights trained on the coding
-//! error, selected by the partial byte), refined by an order-1 SSE stage,
-//! and drive a carryless 32-bit binary arithmetic coder. The approach is
+//! in the logistic domain by a few online mixers (weights trained on the
+//! coding error, each picking its weight set by one context) whose outputs
+//! are averaged, refined by an SSE stage on the partial byte, and drive a
+//! carryless 32-bit binary arithmetic coder. The approach is
 //! the one of PAQ and lpaq (M. Mahoney) and of Crinkler's masked contexts;
 //! the code is the project's own.
 //!
