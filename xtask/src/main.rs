@@ -125,8 +125,9 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     // is not interleaved with cargo's progress.
     let symbols = if from_presenter { Some(build_presenter(&root, &out_dir.join("symbols"), false)?) } else { None };
     report_packing(&payload_path, &payload, &image, code, &packed, exe.len())?;
-    for (method, stream, file) in &tried {
-        println!("  tried: {stream} + stub = {file} bytes with {method}");
+    for (filter, stream, file) in &tried {
+        let g = breakdown::grouped;
+        println!("  tried {filter}: stream {}, file {}", g(*stream), g(*file));
     }
     let size = exe.len();
     println!("{}: {} bytes", exe_path.strip_prefix(&root).unwrap_or(&exe_path).display(), breakdown::grouped(size));
@@ -144,7 +145,7 @@ fn dist(payload_path: Option<PathBuf>) -> Result<(), String> {
     Ok(())
 }
 
-/// A packing tried: its method, stream and file sizes.
+/// A packing tried: its filter, stream and file sizes.
 type Tried = (String, usize, usize);
 
 /// Packs `image` every candidate way, builds a stub around each, and
@@ -155,7 +156,8 @@ fn smallest_file(root: &Path, out_dir: &Path, image: &[u8], code: std::ops::Rang
     for packed in pack::candidates(image, code)? {
         let dir = if packed.method.branches.is_some() { "filtered" } else { "plain" };
         let exe = pack::build_stub(root, &out_dir.join("stub").join(dir), &packed, image.len())?;
-        tried.push((packed.method.describe(), packed.data.len(), exe.len()));
+        let filter = if packed.method.branches.is_some() { "with the branch filter" } else { "without the branch filter" };
+        tried.push((filter.to_string(), packed.data.len(), exe.len()));
         if best.as_ref().is_none_or(|(b, _)| exe.len() < b.len()) {
             best = Some((exe, packed));
         }
