@@ -26,7 +26,7 @@ fn main() {
     let list = |s: &str| -> Vec<u32> { s.split(',').filter(|c| !c.is_empty()).map(number).collect() };
     let (contexts, mixers) = (list(contexts), list(mixers));
     assert!(contexts.len() <= 24 && contexts.iter().all(|&c| c < 256), "RAYTRO_MODEL: bad contexts");
-    assert!(mixers.len() <= 4 && mixers.iter().all(|&m| m <= 8) && bits <= 26 && limit < 256, "RAYTRO_MODEL out of range");
+    assert!(mixers.len() <= 4 && mixers.iter().all(|&m| m <= 8) && (4..=26).contains(&bits) && limit < 256, "RAYTRO_MODEL out of range");
     let branches = var("RAYTRO_BRANCHES");
     let filter = match branches.split(' ').collect::<Vec<_>>()[..] {
         ["none"] => "None".to_string(),

@@ -99,7 +99,10 @@ impl<'a> Model<'a> {
     /// Fills `model` in place (it is too large to move around cheaply) for
     /// `params`; `slots` must hold [`Params::slots`] zeros.
     pub fn init<'m>(model: &'m mut core::mem::MaybeUninit<Model<'a>>, params: Params<'a>, slots: &'a mut [u32]) -> &'m mut Model<'a> {
-        assert!(slots.len() >= params.slots() && params.contexts.len() <= MAX_CONTEXTS && params.mixers.len() <= MAX_MIXERS);
+        // What makes every index of `at` in range: a line of 16 slots fits
+        // a context's table, and every context has its table.
+        let (bits, contexts, mixers) = (params.table_bits, params.contexts.len(), params.mixers.len());
+        assert!((4..32).contains(&bits) && slots.len() >= params.slots() && contexts <= MAX_CONTEXTS && mixers <= MAX_MIXERS);
         // SAFETY: every field is an integer array or a reference; the
         // references are written before use and the rest is zeroed.
         let m = unsafe {
