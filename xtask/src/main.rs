@@ -3,9 +3,11 @@
 //! self-extracting stub (packer/stub/), then reports its size, the budget
 //! left and where the bytes go, and fails if it is over 65,536 bytes.
 //! `cargo xtask test` (what CI runs) does that and runs every test;
-//! `cargo xtask lint` (CI runs it too) runs clippy over the three workspaces.
+//! `cargo xtask lint` (CI runs it too) runs clippy over the three workspaces,
+//! and checks that no crate has a module cycle (`cycles.rs`).
 
 mod breakdown;
+mod cycles;
 mod elf;
 mod pack;
 
@@ -27,7 +29,8 @@ const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test 
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
   test             dist, then cargo test --release --workspace; fails if either does
-  lint             clippy, warnings as errors, on the workspace, intro64k and the stub";
+  lint             clippy, warnings as errors, on the workspace, intro64k and the stub;
+                   and no module cycle in any crate";
 
 fn main() -> ExitCode {
     let args: Vec<OsString> = std::env::args_os().skip(1).collect();
@@ -222,7 +225,13 @@ fn lint() -> Result<(), String> {
         .into_iter()
         .filter_map(|(ok, name)| (!ok).then_some(name))
         .collect();
-    if failed.is_empty() { Ok(()) } else { Err(format!("clippy found warnings in {}", failed.join(", "))) }
+    // No module imports another that imports it back, in any crate.
+    let cycles = cycles::check(&root);
+    match (failed.is_empty(), cycles) {
+        (true, Ok(())) => Ok(()),
+        (true, Err(e)) => Err(e),
+        (false, cycles) => Err(format!("clippy found warnings in {}{}", failed.join(", "), cycles.err().map_or(String::new(), |e| format!("; {e}")))),
+    }
 }
 
 /// Whether two ELF files load about as many bytes. A stripped build and
