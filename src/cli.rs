@@ -6,6 +6,7 @@ use lexopt::{Arg, Parser};
 use raytro_engine::frame::MAX_SIDE;
 use raytro_engine::governor::Steps;
 use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
+use raytro_lex::NotSeconds;
 use std::path::PathBuf;
 
 pub const USAGE: &str = "\
@@ -378,15 +379,16 @@ fn text(p: &mut Parser, flag: &str) -> Result<String, String> {
     v.into_string().map_err(|v| format!("{flag}: `{}` is not valid text", v.to_string_lossy()))
 }
 
-/// A time in seconds: finite and not negative. Read by the engine's number
-/// reader, as the timeline and the 64 KiB build read it, so that the same
-/// text is the same moment everywhere.
+/// A time in seconds: finite and not negative. Read by the reader the 64
+/// KiB build reads its times with (`raytro_lex::seconds`), on the number
+/// grammar of the timeline, so that the same text is the same moment
+/// everywhere.
 fn time(p: &mut Parser, flag: &str) -> Result<f32, String> {
     let s = text(p, flag)?;
-    match raytro_engine::timeline::decimal(&s).ok_or(()) {
-        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
-        Ok(t) if t < 0.0 => Err(format!("{flag} {s}: times cannot be negative")),
-        _ => Err(format!("{flag}: expected a time in seconds, got `{s}`")),
+    match raytro_lex::seconds(&s) {
+        Ok(t) => Ok(t),
+        Err(NotSeconds::Negative) => Err(format!("{flag} {s}: times cannot be negative")),
+        Err(NotSeconds::NotANumber) => Err(format!("{flag}: expected a time in seconds, got `{s}`")),
     }
 }
 

@@ -8,7 +8,7 @@
 
 mod support;
 
-use raytro::image::compare;
+use raytro::headless::image::compare;
 use std::process::Command;
 use support::frames::{assert_close_quits, assert_escape_quits, assert_fullscreen_and_back, assert_shows, headless};
 use support::launch::{assert_keys_held_at_launch_do_nothing, assert_no_display_is_one_line, display, open, packed, scratch, PATIENCE};
@@ -69,8 +69,7 @@ fn packed_intro_without_a_display_fails_in_one_line() {
 #[test]
 fn packed_intro_rejects_bad_arguments_in_one_line() {
     let exe = packed();
-    // Times are `digits[.digits]` (docs/64k.md): no exponent, sign or bare dot.
-    let times = [&["--hold", "1e1"][..], &["--hold", "+5"], &["--start", ".5"], &["--start", "5."], &["--hold", "1.2.3"]];
+    let times = [&["--hold", "1.2.3"][..], &["--start", "."], &["--hold", "1e"], &["--start", "nan"]];
     for args in [&["--bogus"][..], &["--hold", "-1"], &["--hold", "abc"], &["--start", "1e9"], &["--frame", "1", "0x0"]].into_iter().chain(times) {
         let mut c = Command::new(&exe);
         c.args(args).env_remove("DISPLAY");
@@ -78,6 +77,33 @@ fn packed_intro_rejects_bad_arguments_in_one_line() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}; stderr: {}", out.status, out.stderr);
         assert_eq!(out.stderr.lines().count(), 1, "{args:?}: one line, got: {}", out.stderr);
     }
+}
+
+/// Texts for a time, good and bad: both builds read them with one reader
+/// (`raytro_lex::seconds`), so they must take and refuse the same ones.
+const TIMES: [&str; 24] = [
+    "0", "3", "2.5", "1e1", ".5", "5.", "1e-1", "+5", "-0", "96", "95.999", "96.001", "-1", "-0.5", "abc", "nan", "inf", "-inf", "1e30",
+    "1e39", "1.2.3", "", "1e", "0x10",
+];
+
+#[test]
+fn both_builds_take_and_refuse_the_same_times() {
+    let exe = packed();
+    let dir = scratch("times-64k");
+    let png = dir.join("t.png");
+    let mut answers = Vec::new();
+    for t in TIMES {
+        let player = Command::new(env!("CARGO_BIN_EXE_raytro")).args(["render", "--size", "8x8", "--time", t, "--out"]).arg(&png).output().unwrap();
+        let packed = Command::new(&exe).args(["--frame", t, "8x8"]).env_remove("DISPLAY").output().unwrap();
+        let (p, k) = (player.status.code(), packed.status.code());
+        assert!(matches!(p, Some(0 | 2)) && matches!(k, Some(0 | 2)), "`{t}`: raytro render {p:?}, raytro-64k --frame {k:?}");
+        answers.push((t, p == Some(0), k == Some(0)));
+    }
+    let differ: Vec<_> = answers.iter().filter(|(_, p, k)| p != k).collect();
+    assert!(differ.is_empty(), "taken by one build and not the other (time, raytro, raytro-64k): {differ:?}");
+    // The list holds both kinds: the test would pass if both refused everything.
+    let taken: Vec<&str> = answers.iter().filter(|a| a.1).map(|a| a.0).collect();
+    assert_eq!(taken, ["0", "3", "2.5", "1e1", ".5", "5.", "1e-1", "+5", "-0", "96", "95.999"]);
 }
 
 /// A binary PPM (P6) as `0x00RRGGBB` pixels.

@@ -1,10 +1,11 @@
-//! The command line: `--start T` and `--hold T` as for the player, and
+//! The command line: `--start T` and `--hold T` as for the player (times
+//! are read by the same reader, `raytro_lex::seconds`), and
 //! `--frame T WxH`, which writes one frame as a binary PPM to stdout (the
 //! hook tests use to compare this build with `raytro render`). A mistake is
 //! one line naming the culprit.
 
 use raytro_engine::frame::MAX_SIDE;
-use raytro_engine::timeline::decimal;
+use raytro_lex::{seconds, NotSeconds};
 
 /// What the run does.
 #[derive(Clone, Copy, PartialEq)]
@@ -43,32 +44,15 @@ pub fn parse(mut args: impl Iterator<Item = &'static [u8]>, end: f32) -> Result<
     }
 }
 
-/// A time in seconds from 0 to `end`.
+/// A time in seconds from 0 to `end`, read as the player reads it
+/// ([`raytro_lex::seconds`]).
 fn time(flag: &'static [u8], text: &'static [u8], end: f32) -> Result<f32, Bad> {
-    let (negative, digits) = match text {
-        [b'-', rest @ ..] => (true, rest),
-        _ => (false, text),
-    };
-    match seconds(digits) {
-        Some(_) if negative => Err([flag, b" ", text, b": times cannot be negative"]),
-        Some(t) if t > end => Err([flag, b" ", text, b": past the end of the intro"]),
-        Some(t) => Ok(t),
-        None => Err([flag, b": expected a time in seconds, got `", text, b"`"]),
+    match core::str::from_utf8(text).map(seconds) {
+        Ok(Ok(t)) if t > end => Err([flag, b" ", text, b": past the end of the intro"]),
+        Ok(Ok(t)) => Ok(t),
+        Ok(Err(NotSeconds::Negative)) => Err([flag, b" ", text, b": times cannot be negative"]),
+        _ => Err([flag, b": expected a time in seconds, got `", text, b"`"]),
     }
-}
-
-/// `digits[.digits]`, read as the player and the timeline read it (the
-/// reader alone would also take a sign, an exponent and `.5`).
-fn seconds(text: &[u8]) -> Option<f32> {
-    let (whole, fraction) = match text.iter().position(|&b| b == b'.') {
-        Some(dot) => (&text[..dot], Some(&text[dot + 1..])),
-        None => (text, None),
-    };
-    let digits = |d: &[u8]| !d.is_empty() && d.iter().all(u8::is_ascii_digit);
-    if !digits(whole) || fraction.is_some_and(|f| !digits(f)) {
-        return None;
-    }
-    core::str::from_utf8(text).ok().and_then(decimal)
 }
 
 /// `WxH`, each side from 1 to [`MAX_SIDE`].

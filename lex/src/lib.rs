@@ -1,6 +1,7 @@
 //! What the two text formats share (the timeline, `docs/timeline.md`, and
 //! the song, `docs/song.md`): their decimal numbers and the line and column
-//! of a byte, so both parse and locate errors alike. `no_std`, no
+//! of a byte, so both parse and locate errors alike; and the times of both
+//! builds' command lines, read as those numbers. `no_std`, no
 //! dependencies, no allocator.
 
 #![no_std]
@@ -76,6 +77,25 @@ pub fn decimal(s: &str) -> Option<f32> {
     v.is_finite().then_some(v)
 }
 
+/// Why a text is not a time (see [`seconds`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NotSeconds {
+    /// Not a number [`decimal`] reads.
+    NotANumber,
+    /// A number below zero.
+    Negative,
+}
+
+/// A time in seconds as every command line reads it (`--start`, `--hold`,
+/// `--time`, `--frame`, in both builds): a [`decimal`] number, not negative.
+pub fn seconds(text: &str) -> Result<f32, NotSeconds> {
+    match decimal(text) {
+        Some(t) if t < 0.0 => Err(NotSeconds::Negative),
+        Some(t) => Ok(t),
+        None => Err(NotSeconds::NotANumber),
+    }
+}
+
 const POW10: [f64; 23] = {
     let mut t = [1.0; 23];
     let mut i = 1;
@@ -110,6 +130,17 @@ mod tests {
             // f64 arithmetic then one rounding to f32: at most one ulp off.
             let ulps = (got.to_bits() as i64 - want.to_bits() as i64).abs();
             assert!(ulps <= 1, "`{s}`: {got} vs {want} ({ulps} ulps)");
+        }
+    }
+
+    #[test]
+    fn seconds_are_decimals_that_are_not_negative() {
+        assert_eq!(seconds("1e1"), Ok(10.0));
+        assert_eq!(seconds(".5"), Ok(0.5));
+        assert_eq!(seconds("-0"), Ok(-0.0));
+        assert_eq!(seconds("-1"), Err(NotSeconds::Negative));
+        for s in ["", "abc", "nan", "inf", "1e39", "-x"] {
+            assert_eq!(seconds(s), Err(NotSeconds::NotANumber), "`{s}`");
         }
     }
 
