@@ -7,6 +7,11 @@
 #
 #     docs/hashes.sh > before.txt; ...; docs/hashes.sh > after.txt; diff before.txt after.txt
 #
+# docs/hashes.txt is the list at d539120 (before the frame step, the sound
+# writer and the time reader were shared by both builds); its isa_frame
+# lines, for which the example did not exist yet, each equal the `render`
+# line of the same moment, as they must.
+#
 # Builds nothing; takes the binaries from RAYTRO, RAYTRO_64K and ISA_FRAME
 # (defaults: target/release/raytro, target/dist/raytro-64k,
 # target/release/examples/isa_frame; `cargo build --release --bin raytro
@@ -27,11 +32,11 @@ frame() {
   echo "$(hash "$tmp/f.png")  render $label"
 }
 
-moments=(0 3 8.5 16 25 31.7 40 47.5 55 60.05 67 75 82 89 95.9)
+moments=(0 1.5 3 8.5 16 20 25 31.7 40 47.5 55 60.05 67 75 82 89 95.9)
 for t in "${moments[@]}"; do frame "--time $t --size 640x360" --time "$t" --size 640x360; done
 for t in 3 31.7 47.5 60.05 75 89; do frame "--time $t --size 1280x720" --time "$t" --size 1280x720; done
 for t in 8.5 40 67 95.9; do frame "--time $t --size 333x197" --time "$t" --size 333x197; done
-for t in 16 47.5; do
+for t in 20 47.5; do
   for square in 1 8; do frame "--time $t --size 320x180 --square $square" --time "$t" --size 320x180 --square "$square"; done
   frame "--time $t --size 320x180 --reference" --time "$t" --size 320x180 --reference
   frame "--time $t --size 320x180 --rule thesis" --time "$t" --size 320x180 --rule thesis

@@ -8,7 +8,8 @@
 
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::Isa;
-use raytro::{audio, image, intro, render};
+use raytro::headless::image;
+use raytro::{audio, intro, render};
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

@@ -15,7 +15,8 @@
 use raytro::engine::frame::Frame;
 use raytro::engine::governor::internal_size;
 use raytro::engine::subdivision::{Settings, LADDER};
-use raytro::{image, intro, render};
+use raytro::headless::image;
+use raytro::{intro, render};
 use std::time::Instant;
 
 #[derive(Clone)]

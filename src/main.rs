@@ -7,7 +7,9 @@ use raytro::engine::frame::Frame;
 use raytro::engine::governor::Steps;
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
-use raytro::{audio, bench, image, intro, player, render, scene_json, shown};
+use raytro::bench::{self, shown};
+use raytro::headless::{image, scene_json};
+use raytro::{audio, intro, player, render};
 use std::path::Path;
 use std::process::ExitCode;
 

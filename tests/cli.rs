@@ -81,7 +81,7 @@ fn render_writes_a_png_of_the_asked_size() {
     let out = temp("frame.png");
     let o = raytro(&["render", "--time", "3", "--size", "64x36", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (pixels, w, h) = raytro::image::read_png(&out).unwrap();
+    let (pixels, w, h) = raytro::headless::image::read_png(&out).unwrap();
     assert_eq!((w, h), (64, 36));
     assert!(pixels.iter().any(|&p| p != pixels[0]), "the frame is not a flat colour");
 }

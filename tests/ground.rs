@@ -13,7 +13,8 @@ use raytro::engine::simd::{Portable, Real};
 use raytro::engine::subdivision::Settings;
 use raytro::engine::tracer::{MAX_DEPTH, MIN_RAY_WEIGHT};
 use raytro::engine::Isa;
-use raytro::{image, render};
+use raytro::headless::image;
+use raytro::render;
 
 const W: u32 = 480;
 const H: u32 = 270;

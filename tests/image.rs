@@ -7,7 +7,8 @@ use raytro::engine::subdivision::{Rule, Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
 use raytro::engine::Isa;
-use raytro::{audio, image, intro, render};
+use raytro::headless::image;
+use raytro::{audio, intro, render};
 
 const W: u32 = 640;
 const H: u32 = 360;

@@ -6,8 +6,9 @@
 
 use raytro::engine::subdivision::Settings;
 use raytro::engine::timeline::Moment;
-use raytro::image::compare;
-use raytro::{audio, image, intro, render};
+use raytro::headless::image::compare;
+use raytro::headless::image;
+use raytro::{audio, intro, render};
 use raytro_synth::Song;
 use std::path::PathBuf;
 use std::process::Command;

@@ -7,7 +7,7 @@
 
 mod support;
 
-use raytro::image::compare;
+use raytro::headless::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};

@@ -19,6 +19,7 @@ pub mod fixed;
 pub mod font;
 pub mod frame;
 pub mod governor;
+pub mod present;
 pub mod reference;
 pub mod scene;
 pub mod shapes;

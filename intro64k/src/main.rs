@@ -20,7 +20,8 @@ use core::ffi::{c_char, c_int, CStr};
 use core::mem::MaybeUninit;
 use raytro_engine::color::unpack;
 use raytro_engine::frame::{Frame, MAX_SIDE};
-use raytro_engine::governor::{internal_size, Governor};
+use raytro_engine::governor::Governor;
+use raytro_engine::present::Presenter;
 use raytro_engine::subdivision::Settings;
 use raytro_engine::timeline::Timeline;
 use raytro_pcm::clock::Follow;
@@ -35,7 +36,7 @@ const INTRO: &str = include_str!(concat!(env!("OUT_DIR"), "/intro.timeline"));
 const WIDTH: u32 = 1280;
 const HEIGHT: u32 = 720;
 /// Frames a second the governor aims for and the most shown, as the player's.
-const RATE: f32 = 60.0;
+const FRAME_RATE: f32 = 60.0;
 
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
@@ -51,14 +52,16 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 /// as the process, as the C runtime passes them.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int {
-    let timeline = timeline();
+    // SAFETY: the one call, before any other thread exists.
+    let timeline = unsafe { timeline() };
     // SAFETY: the caller passes `argc` NUL-terminated strings that live as
     // long as the process (see above).
     let args = (1..argc.max(1) as usize).map(|i| unsafe { CStr::from_ptr(*argv.add(i)) }.to_bytes());
     let mode = args::parse(args, timeline.duration()).unwrap_or_else(|m| sys::fail(2, &m));
     // The player's settings: the same pixels for the same moment and size.
     let settings = Settings::default();
-    let mut pool = Pool::start();
+    // SAFETY: the one pool of the process.
+    let mut pool = unsafe { Pool::start() };
     match mode {
         Mode::Frame { t, width, height } => write_frame(timeline, &mut pool, &settings, t, width, height),
         Mode::Play { start, hold } => play(timeline, &mut pool, &settings, start, hold),
@@ -67,12 +70,17 @@ pub unsafe extern "C" fn main(argc: c_int, argv: *const *const c_char) -> c_int 
 
 /// Parses the built-in timeline into a static: it is too big for comfort
 /// on a stack, and every frame borrows it.
-fn timeline() -> &'static Timeline {
+///
+/// # Safety
+/// Called once, before any other thread exists: a second call would write
+/// the static under the borrows the first one handed out.
+unsafe fn timeline() -> &'static Timeline {
     static mut TIMELINE: MaybeUninit<Timeline> = MaybeUninit::uninit();
     match Timeline::parse(INTRO) {
         Ok(t) => {
             let slot = &raw mut TIMELINE;
-            // SAFETY: written once, before any other thread exists.
+            // SAFETY: written once, before any other thread exists (the
+            // caller's contract).
             unsafe { (*slot).write(t) }
         }
         Err(e) => {
@@ -113,15 +121,17 @@ fn write_frame(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings
 
 /// Plays in a window from `start` on the clock until the end, or shows the
 /// moment `hold` (rendered again when the size changes) until the user quits.
-/// As in the player, the governor walks the quality ladder, then lowers the
-/// internal resolution, when frames are too slow for the window, and frames
-/// are paced at the most [`RATE`] a second; a held frame is at rung 0 and
-/// full resolution.
+/// Each frame goes through the engine's frame step, as in the player: the
+/// governor walks the quality ladder, then lowers the internal resolution,
+/// when frames are too slow for the window, and frames are paced at the
+/// most [`FRAME_RATE`] a second; a held frame is at rung 0 and full
+/// resolution.
 fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start: f32, hold: Option<f32>) -> ! {
     let mut window = x11::Window::open(WIDTH, HEIGHT).unwrap_or_else(|m| sys::fail(1, &m));
     let end = timeline.duration();
     let clock = sys::now();
-    let mut governor = if hold.is_some() { Governor::fixed(1.0) } else { Governor::auto(RATE) };
+    let governor = if hold.is_some() { Governor::fixed(1.0) } else { Governor::auto(FRAME_RATE) };
+    let mut presenter = Presenter::new(governor, FRAME_RATE, sys::now_ns);
     // The frame at internal resolution, grown to the largest seen.
     let mut inner = Mem::new(0, || 0u32).unwrap_or_else(|| sys::out_of_memory());
     // A held frame is a still: no sound.
@@ -129,64 +139,52 @@ fn play(timeline: &'static Timeline, pool: &mut Pool, settings: &Settings, start
         sound::play(sound::Start { start, clock, end });
     }
     let mut follow = Follow::new(start as f64, clock);
-    // Size of the frame on show, if any, and when the next frame is due.
+    // Size of the frame on show, if any.
     let mut shown = None;
-    let mut due = sys::now();
     loop {
         // A held frame already on show at this size: sleep until an event.
-        let mut wait = hold.is_some() && shown == Some(window.size());
-        while let Some(event) = window.next_event(wait) {
-            wait = false;
-            match event {
-                Event::Close | Event::Key(x11::XK_ESCAPE) => sys::exit(0),
-                Event::Key(x11::XK_F) => window.set_fullscreen(true),
-                Event::Key(x11::XK_W) => window.set_fullscreen(false),
-                Event::Expose => window.present(),
-                Event::Key(_) | Event::Resize => {}
-            }
-        }
+        let on_show = hold.is_some() && shown == Some(window.size());
+        events(&mut window, on_show);
         if hold.is_some() && shown == Some(window.size()) {
             continue;
         }
-        let began = sys::now();
-        let t = hold.unwrap_or_else(|| match sound::state() {
-            // The sound starts at `start`: the picture waits there for it.
-            sound::WAITING => {
-                follow = Follow::new(start as f64, began);
-                start
-            }
-            sound::PLAYING => follow.at(began, sound::heard()) as f32,
-            _ => follow.at(began, None) as f32,
-        });
+        presenter.pace();
+        let t = hold.unwrap_or_else(|| follow.picture(sound::state(), start as f64, sys::now(), sound::heard) as f32);
         if hold.is_none() && t >= end {
             sound::finish();
             sys::exit(0);
         }
-        let (width, height) = window.size();
-        let (width, height) = (width.min(MAX_SIDE), height.min(MAX_SIDE));
-        let step = governor.step();
-        let (iw, ih) = internal_size(width, height, step.scale);
-        let len = (iw * ih) as usize;
-        if inner.len() < len {
-            inner = Mem::new(len, || 0u32).unwrap_or_else(|| sys::out_of_memory());
-        }
-        let pixels = window.canvas(width, height).unwrap_or_else(|m| sys::fail(1, &m));
-        // At full resolution the frame goes straight to the window.
-        let full = (iw, ih) == (width, height);
-        let target = if full { &mut *pixels } else { &mut inner[..len] };
-        render(timeline, pool, &step.settings(settings), t, iw, ih, target);
-        if !full {
-            pool.upscale(&inner[..len], iw, ih, pixels, width, height);
-        }
-        governor.observe((sys::now() - began) as f32);
-        window.present();
+        show(timeline, &mut presenter, &mut window, &mut inner, pool, settings, t);
         shown = Some(window.size());
         if hold.is_none() {
-            // On a fixed grid, so waking up late does not lengthen the next
-            // period too (the player's `next_due`).
-            let period = 1.0 / RATE as f64;
-            due = if began - due < period { due.min(began) + period } else { began + period };
-            sys::sleep_until(due);
+            sys::sleep_until(presenter.due());
         }
     }
+}
+
+/// Handles the window's events, waiting for the first one if `wait`.
+fn events(window: &mut x11::Window, mut wait: bool) {
+    while let Some(event) = window.next_event(wait) {
+        wait = false;
+        match event {
+            Event::Close | Event::Key(x11::XK_ESCAPE) => sys::exit(0),
+            Event::Key(x11::XK_F) => window.set_fullscreen(true),
+            Event::Key(x11::XK_W) => window.set_fullscreen(false),
+            Event::Expose => window.present(),
+            Event::Key(_) | Event::Resize => {}
+        }
+    }
+}
+
+/// Shows the moment at `t` in the window through the frame step.
+fn show(timeline: &'static Timeline, presenter: &mut Presenter, window: &mut x11::Window, inner: &mut Mem<u32>, pool: &mut Pool, settings: &Settings, t: f32) {
+    let (width, height) = window.size();
+    let plan = presenter.plan(width.min(MAX_SIDE), height.min(MAX_SIDE));
+    if inner.len() < plan.internal_len() {
+        *inner = Mem::new(plan.internal_len(), || 0u32).unwrap_or_else(|| sys::out_of_memory());
+    }
+    let canvas = window.canvas(plan.size.0, plan.size.1).unwrap_or_else(|m| sys::fail(1, &m));
+    let moment = timeline.eval_synced(t, sound::SONG.pulse(t));
+    presenter.show(plan, &moment, settings, canvas, inner, pool);
+    window.present();
 }

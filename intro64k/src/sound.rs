@@ -8,17 +8,15 @@
 use crate::sys;
 use core::ffi::c_void;
 use core::mem::MaybeUninit;
-use core::sync::atomic::{AtomicU32, AtomicU64, Ordering::*};
-use raytro_pcm::Pcm;
+use core::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::*};
+use raytro_pcm::alsa::Pcm;
+use raytro_pcm::clock::{SoundState, State};
+use raytro_pcm::writer::{self, Feed, Next, CHUNK, LATENCY_US};
 use raytro_synth::{to_i16, Song, Synth, RATE};
 
 /// The built-in song, `assets/intro.song` parsed by `build.rs`: no parser
 /// and no text in the executable.
 pub static SONG: Song = include!(concat!(env!("OUT_DIR"), "/song.rs"));
-/// Frames rendered and written at a time.
-const CHUNK: usize = 1024;
-/// The device's buffer, as the player's.
-const LATENCY_US: u32 = 100_000;
 /// [`HEARD`] before the device has played anything.
 const NOTHING: u64 = u64::MAX;
 
@@ -27,18 +25,14 @@ const NOTHING: u64 = u64::MAX;
 static HEARD: AtomicU64 = AtomicU64::new(NOTHING);
 /// 1 once the writer is done (played out, or no sound): the end waits for it.
 static DONE: AtomicU32 = AtomicU32::new(0);
-/// [`WAITING`], [`PLAYING`] or [`SILENT`].
-static STATE: AtomicU32 = AtomicU32::new(WAITING);
-/// The writer has not played yet: the picture waits at its start.
-pub const WAITING: u32 = 0;
-/// The device plays: the picture follows [`heard`].
-pub const PLAYING: u32 = 1;
-/// No sound: the picture runs on its own.
-pub const SILENT: u32 = 2;
+/// Where the sound is, for the picture clock.
+static STATE: SoundState = SoundState::new();
+/// Set by the first [`play`]: the sound starts once.
+static STARTED: AtomicBool = AtomicBool::new(false);
 
-/// Where the sound is: [`WAITING`], [`PLAYING`] or [`SILENT`].
-pub fn state() -> u32 {
-    STATE.load(Acquire)
+/// Where the sound is: waiting to start, playing, or silent.
+pub fn state() -> State {
+    STATE.get()
 }
 
 /// Where the picture starts: intro time `start`, measured from wall time
@@ -52,14 +46,19 @@ pub struct Start {
 
 static mut START: Start = Start { start: 0.0, clock: 0.0, end: 0.0 };
 
-/// Starts the sound thread for a picture that starts as `start` says.
+/// Starts the sound thread for a picture that starts as `start` says. Only
+/// the first call does anything: the sound plays once.
 pub fn play(start: Start) {
-    // SAFETY: written before the only thread that reads it exists.
+    if STARTED.swap(true, AcqRel) {
+        return;
+    }
+    // SAFETY: written once (the flag above), before the only thread that
+    // reads it exists.
     unsafe { START = start };
     let mut thread = 0;
     // SAFETY: a plain start routine; nothing is passed.
     if unsafe { sys::pthread_create(&mut thread, core::ptr::null(), writer, core::ptr::null_mut()) } != 0 {
-        STATE.store(SILENT, Release);
+        STATE.set(State::Silent);
         done();
     }
 }
@@ -103,7 +102,8 @@ fn run() {
     let Start { start, clock, end } = unsafe { START };
     // Through a raw pointer: a reference to a `static mut` is not taken directly.
     let slot = &raw mut SYNTH;
-    // SAFETY: this thread alone touches the renderer, once.
+    // SAFETY: this thread alone touches the renderer, once ([`play`] starts
+    // one writer).
     let synth = unsafe { Synth::init(&mut *slot, &SONG) };
     let mut pcm = match Pcm::open(RATE, LATENCY_US) {
         Ok(pcm) => pcm,
@@ -112,50 +112,67 @@ fn run() {
     // Rounded to the nearest frame, as the player rounds (times are not negative).
     let frame = |t: f32| (t as f64 * RATE as f64 + 0.5) as u64;
     let (end, origin) = (frame(end), frame(start));
-    let mut block = [[0.0f32; 2]; CHUNK];
-    let mut pcm16 = [[0i16; 2]; CHUNK];
+    let mut song = Rendering { synth, block: [[0.0; 2]; CHUNK], skip: 0, fresh: true, end, clock };
     // Render up to where the picture waits, then play from there.
     let mut rendered = 0;
     loop {
-        synth.render(&mut block);
+        song.synth.render(&mut song.block);
         rendered += CHUNK as u64;
         if rendered > origin {
             break;
         }
     }
-    let mut skip = (origin + CHUNK as u64 - rendered) as usize;
-    let began = sys::now();
-    let mut written = 0u64;
-    while origin + written < end {
-        let n = (CHUNK - skip).min((end - origin - written) as usize);
-        for (o, s) in pcm16.iter_mut().zip(&block[skip..skip + n]) {
+    song.skip = (origin + CHUNK as u64 - rendered) as usize;
+    if let Err(e) = writer::write(&mut pcm, &mut song, origin, RATE) {
+        silent(e);
+    }
+}
+
+/// The song rendered a chunk at a time as the writer asks for it.
+struct Rendering<'a> {
+    synth: &'a mut Synth<'static>,
+    block: [[f32; 2]; CHUNK],
+    /// Frames of `block` already played (or before the start).
+    skip: usize,
+    /// `block` has not been handed out yet.
+    fresh: bool,
+    end: u64,
+    clock: f64,
+}
+
+impl Feed for Rendering<'_> {
+    fn next(&mut self, at: u64, chunk: &mut [[i16; 2]; CHUNK]) -> Next {
+        if at >= self.end {
+            return Next::End;
+        }
+        if !self.fresh {
+            self.synth.render(&mut self.block);
+            self.skip = 0;
+        }
+        self.fresh = false;
+        let n = (CHUNK - self.skip).min((self.end - at) as usize);
+        for (o, s) in chunk.iter_mut().zip(&self.block[self.skip..self.skip + n]) {
             *o = [to_i16(s[0]), to_i16(s[1])];
         }
-        if let Err(e) = pcm.write(&pcm16[..n]) {
-            return silent(e);
-        }
-        written += n as u64;
-        let delay = pcm.delay();
-        let played = origin + written.saturating_sub(delay);
-        let now = sys::now();
-        HEARD.store(played << 32 | ((now - clock) * 1e6) as u32 as u64, Release);
-        STATE.store(PLAYING, Release);
-        if delay == 0 {
-            // A device that keeps no queue (a file, a null sink): hold it to real time.
-            let ahead = (written - delay) as f64 / RATE as f64 - (now - began);
-            if ahead > 0.0 {
-                sys::sleep(ahead);
-            }
-        }
-        synth.render(&mut block);
-        skip = 0;
+        Next::Frames(n)
     }
-    pcm.drain();
+
+    fn now(&self) -> f64 {
+        sys::now()
+    }
+
+    fn sleep(&self, seconds: f64) {
+        sys::sleep(seconds);
+    }
+
+    fn heard(&mut self, frame: u64, at: f64) {
+        HEARD.store(frame << 32 | ((at - self.clock) * 1e6) as u32 as u64, Release);
+        STATE.set(State::Playing);
+    }
 }
 
 /// The one line said when there is no sound.
 fn silent(e: raytro_pcm::Error) {
-    STATE.store(SILENT, Release);
-    let (what, reason) = e.parts();
-    sys::say(&[b"no sound: ", what.as_bytes(), b" (", reason, b"); playing silent"]);
+    STATE.set(State::Silent);
+    sys::say(&e.silent_line());
 }

@@ -111,15 +111,20 @@ pub fn decimal(mut n: u32, buf: &mut [u8; 10]) -> &[u8] {
 
 /// Seconds on the monotonic clock, from an arbitrary origin.
 pub fn now() -> f64 {
+    now_ns() as f64 * 1e-9
+}
+
+/// Nanoseconds on the monotonic clock of [`now`].
+pub fn now_ns() -> u64 {
     let mut ts = Timespec { sec: 0, nsec: 0 };
     // SAFETY: `ts` is a valid timespec; CLOCK_MONOTONIC always exists on Linux.
     unsafe { clock_gettime(CLOCK_MONOTONIC, &mut ts) };
-    ts.sec as f64 + ts.nsec as f64 * 1e-9
+    ts.sec as u64 * 1_000_000_000 + ts.nsec as u64
 }
 
-/// Sleeps until `at` on the clock of [`now`]; returns at once if it is past.
-pub fn sleep_until(at: f64) {
-    let ts = Timespec { sec: at as i64, nsec: ((at - (at as i64) as f64) * 1e9) as i64 };
+/// Sleeps until `at_ns` on the clock of [`now_ns`]; returns at once if it is past.
+pub fn sleep_until(at_ns: u64) {
+    let ts = Timespec { sec: (at_ns / 1_000_000_000) as i64, nsec: (at_ns % 1_000_000_000) as i64 };
     // SAFETY: `ts` is a valid timespec; a signal may end the sleep early,
     // which only shows the next frame sooner.
     unsafe { clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, null_mut()) };

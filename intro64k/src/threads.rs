@@ -9,6 +9,7 @@ use crate::sys::{self, futex_wait, futex_wake, Mem};
 use core::ffi::c_void;
 use core::sync::atomic::{AtomicPtr, AtomicU32, Ordering::*};
 use raytro_engine::frame::{Bands, Frame, MAX_SIDE};
+use raytro_engine::present::Workers;
 use raytro_engine::subdivision::{Scratch, Settings};
 use raytro_engine::upscale::Upscale;
 
@@ -46,7 +47,12 @@ pub struct Pool {
 impl Pool {
     /// Starts one worker per online CPU but one. A worker that cannot be
     /// started leaves its share to the others.
-    pub fn start() -> Pool {
+    ///
+    /// # Safety
+    /// At most one pool in the process: the rounds run on process-wide
+    /// counters, so a second pool's workers would take the first one's
+    /// bands, and a round could end while another pool still writes.
+    pub unsafe fn start() -> Pool {
         let scratch = || Mem::new(1, Scratch::new).unwrap_or_else(|| sys::out_of_memory());
         let mut workers = 0;
         for _ in 1..sys::cpus() {
@@ -93,6 +99,16 @@ impl Pool {
             }
             futex_wait(&BUSY, busy);
         }
+    }
+}
+
+/// The engine's frame step renders and up-scales on the pool.
+impl Workers<'static> for Pool {
+    fn render(&mut self, frame: &Frame<'static>, settings: &Settings, out: &mut [u32]) {
+        Pool::render(self, frame, settings, out);
+    }
+    fn upscale(&mut self, src: &[u32], sw: u32, sh: u32, dst: &mut [u32], dw: u32, dh: u32) {
+        Pool::upscale(self, src, sw, sh, dst, dw, dh);
     }
 }
 

@@ -2,13 +2,11 @@
 //! device is wanted and the few PCM calls used are resolved into a table, so
 //! neither build needs ALSA's headers or `-dev` package, and a machine
 //! without the library plays silent. The device is the user's `default` PCM
-//! (which PipeWire and PulseAudio also serve), 16-bit stereo, interleaved.
-//! [`clock`] is the picture clock that follows what the device has played.
-//! `no_std` without an allocator, shared by the player and the 64 KiB build.
-#![no_std]
+//! (which PipeWire and PulseAudio also serve), 16-bit stereo, interleaved:
+//! the first [`Device`] of the sound writer.
 
-pub mod clock;
-
+use crate::writer::Device;
+use crate::Error;
 use core::ffi::{c_char, c_int, c_long, c_uint, c_ulong, c_void, CStr};
 use core::ptr::null_mut;
 
@@ -78,31 +76,6 @@ library!(Alsa = c"libasound.so.2" {
 /// libasound would print its own diagnostics on stderr; the caller says
 /// what matters in one line instead.
 unsafe extern "C" fn quiet(_: *const c_char, _: c_int, _: *const c_char, _: c_int, _: *const c_char) {}
-
-/// Why there is no sound.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Error {
-    /// `libasound.so.2` (or one of its functions) cannot be loaded.
-    NoLibrary,
-    /// The default device cannot be opened: ALSA's reason.
-    NoDevice(&'static CStr),
-    /// The device refuses 16-bit stereo at the rate asked: ALSA's reason.
-    Refused(&'static CStr),
-    /// Writing failed and could not be recovered: ALSA's reason.
-    Write(&'static CStr),
-}
-
-impl Error {
-    /// What went wrong, in words, and ALSA's reason (empty if none).
-    pub fn parts(&self) -> (&'static str, &'static [u8]) {
-        match self {
-            Error::NoLibrary => ("cannot load libasound.so.2, the ALSA library", b""),
-            Error::NoDevice(r) => ("cannot open the sound device `default`", r.to_bytes()),
-            Error::Refused(r) => ("the sound device refuses 16-bit stereo", r.to_bytes()),
-            Error::Write(r) => ("the sound device failed", r.to_bytes()),
-        }
-    }
-}
 
 /// An open playback device.
 pub struct Pcm {
@@ -178,6 +151,21 @@ impl Pcm {
     pub fn drain(&mut self) {
         // SAFETY: a valid handle.
         unsafe { (self.alsa.snd_pcm_drain)(self.handle) };
+    }
+}
+
+impl Device for Pcm {
+    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), Error> {
+        Pcm::write(self, frames)
+    }
+    fn delay(&mut self) -> u64 {
+        Pcm::delay(self)
+    }
+    fn underruns(&self) -> u32 {
+        Pcm::underruns(self)
+    }
+    fn drain(&mut self) {
+        Pcm::drain(self)
     }
 }
 

@@ -7,6 +7,8 @@
 //! devices report do not make the picture jerk, and a device whose crystal
 //! runs a little fast or slow keeps the picture with it.
 
+use core::sync::atomic::{AtomicU8, Ordering::*};
+
 /// An error over this many seconds is a jump, not drift: taken at once.
 pub const SNAP: f64 = 0.1;
 /// Seconds over which a small error is worked off. Above [`SNAP`], so a
@@ -46,6 +48,63 @@ impl Follow {
         };
         self.at = self.at.max(now);
         self.t
+    }
+}
+
+/// Where the sound is, as the picture reads it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum State {
+    /// The writer has not played yet: the picture waits at its start.
+    Waiting,
+    /// The device plays: the picture follows what it has played.
+    Playing,
+    /// No sound (no device, or it failed): the picture runs on its own.
+    Silent,
+}
+
+/// A [`State`] the sound thread sets and the picture reads.
+pub struct SoundState(AtomicU8);
+
+impl SoundState {
+    /// Waiting.
+    pub const fn new() -> SoundState {
+        SoundState(AtomicU8::new(0))
+    }
+
+    pub fn get(&self) -> State {
+        match self.0.load(Acquire) {
+            0 => State::Waiting,
+            1 => State::Playing,
+            _ => State::Silent,
+        }
+    }
+
+    pub fn set(&self, state: State) {
+        self.0.store(state as u8, Release);
+    }
+}
+
+impl Default for SoundState {
+    fn default() -> SoundState {
+        SoundState::new()
+    }
+}
+
+impl Follow {
+    /// The picture's time at wall time `now`, for a picture that starts at
+    /// intro time `start`, with the sound in `state`: the start while the
+    /// sound waits (the clock starts over there), then the sound's clock
+    /// with its latest measure `heard` (asked only while it plays), or real
+    /// time without sound.
+    pub fn picture(&mut self, state: State, start: f64, now: f64, heard: impl FnOnce() -> Option<(f64, f64)>) -> f64 {
+        match state {
+            State::Waiting => {
+                *self = Follow::new(start, now);
+                start
+            }
+            State::Playing => self.at(now, heard()),
+            State::Silent => self.at(now, None),
+        }
     }
 }
 
@@ -129,5 +188,24 @@ mod tests {
             assert!(t <= 5.0 + STALE + SNAP + FRAME, "frame {i}: {t}");
         }
         assert!(t >= 5.0 + STALE - SNAP, "{t}");
+    }
+
+    #[test]
+    fn the_picture_waits_at_its_start_then_follows_the_sound_or_the_wall() {
+        let mut c = Follow::new(0.0, 0.0);
+        let never = || -> Option<(f64, f64)> { panic!("a waiting or silent sound is not measured") };
+        assert_eq!(c.picture(State::Waiting, 12.0, 3.0, never), 12.0);
+        assert_eq!(c.picture(State::Waiting, 12.0, 4.0, never), 12.0, "it waits, however long");
+        // Sound starts at 12 s, heard at wall time 4: the picture is there a frame later.
+        let t = c.picture(State::Playing, 12.0, 4.0 + FRAME, || Some((12.0, 4.0)));
+        assert!((t - (12.0 + FRAME)).abs() < 1e-9, "{t}");
+        let silent = c.picture(State::Silent, 12.0, 5.0 + FRAME, never);
+        assert!((silent - (13.0 + FRAME)).abs() < 1e-9, "without sound, real time: {silent}");
+        let state = SoundState::new();
+        assert_eq!(state.get(), State::Waiting);
+        for s in [State::Playing, State::Silent, State::Waiting] {
+            state.set(s);
+            assert_eq!(state.get(), s);
+        }
     }
 }

@@ -1,106 +1,24 @@
-//! The soundtrack around the synthesiser (`synth/`): the built-in song
-//! (checked at build time) or a `--song` file, the whole soundtrack as PCM
-//! and WAV, and the player's sound. While the intro plays, one thread
-//! renders the song from frame 0 into memory, far ahead of playback; another
-//! writes it to ALSA's default device from where the picture starts, and
-//! measures what the device has played, the clock the picture follows
-//! (`raytro_pcm::clock`). The picture waits at its first moment until the
-//! sound is there (at `--start 80` the synthesiser first renders 80 s of
-//! music: a second or two), so the two start together. The intro's length
-//! is the timeline's: the song is cut there, or followed by silence if it
-//! is shorter.
+//! The player's sound: one thread renders the song from frame 0 into
+//! memory, another writes it from where the picture starts with the sound
+//! writer both builds share (`raytro_pcm::writer`), and the picture clock
+//! follows what the device has played (`raytro_pcm::clock`). A `--song`
+//! file is watched and a good edit replaces the music where it plays.
 
-use raytro_pcm::clock::Follow;
-use raytro_pcm::Pcm;
-use raytro_synth::{to_i16, Error, Song, Synth, RATE};
+use super::source::load;
+use super::wav::intro_frames;
+use raytro_pcm::alsa::Pcm;
+use raytro_pcm::clock::{Follow, SoundState, State};
+use raytro_pcm::writer::{self, Ended, Feed, Next, CHUNK, LATENCY_US};
+use raytro_synth::{to_i16, Song, Synth, RATE};
 use std::mem::MaybeUninit;
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, AtomicU8, Ordering::Relaxed};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::Relaxed};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant, SystemTime};
 
-/// Path of the built-in song, as error messages name it.
-pub const BUILTIN_PATH: &str = "assets/intro.song";
-/// The built-in song's text.
-pub const BUILTIN: &str = include_str!("../assets/intro.song");
-/// Frames rendered or written at a time.
-const CHUNK: usize = 1024;
-/// The device's buffer: enough to ride out a busy moment of the frame threads.
-const LATENCY_US: u32 = 100_000;
 /// How often a `--song` file is checked for changes.
 const POLL: Duration = Duration::from_millis(250);
-
-/// The built-in song. `build.rs` parses the same text and fails the build on
-/// any error, so this cannot fail at run time.
-pub fn builtin() -> Arc<Song> {
-    Arc::new(Song::parse(BUILTIN).unwrap_or_else(|e| unreachable!("{}", describe(BUILTIN_PATH, BUILTIN, &e))))
-}
-
-/// `file:line:column: reason`, with the offending word quoted.
-pub fn describe(path: &str, src: &str, e: &Error) -> String {
-    let found = e.found(src);
-    let found = if found.is_empty() { String::new() } else { format!(" `{found}`") };
-    format!("{path}:{}:{}: {}{found}", e.line, e.column, e.message)
-}
-
-/// Reads and parses a song file; the error is one line.
-pub fn load(path: &Path) -> Result<Arc<Song>, String> {
-    let src = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the song: {e}", path.display()))?;
-    Song::parse(&src).map(Arc::new).map_err(|e| describe(&path.display().to_string(), &src, &e))
-}
-
-/// The song of `--song FILE`, or the built-in one.
-pub fn load_source(path: Option<&Path>) -> Result<Arc<Song>, String> {
-    path.map_or_else(|| Ok(builtin()), load)
-}
-
-/// Frames of sound in an intro `duration` seconds long.
-pub fn intro_frames(duration: f32) -> u64 {
-    (duration as f64 * RATE as f64).round() as u64
-}
-
-/// The intro's whole soundtrack, `frames` long: the song from frame 0, cut
-/// there or followed by silence.
-pub fn soundtrack(song: &Song, frames: u64) -> Vec<[i16; 2]> {
-    let mut out = vec![[0i16; 2]; frames as usize];
-    let music = song.frames().min(out.len());
-    let mut synth = Box::new(MaybeUninit::uninit());
-    let synth = Synth::init(&mut synth, song);
-    let mut block = [[0.0f32; 2]; CHUNK];
-    for part in out[..music].chunks_mut(CHUNK) {
-        let block = &mut block[..part.len()];
-        synth.render(block);
-        for (o, s) in part.iter_mut().zip(block.iter()) {
-            *o = [to_i16(s[0]), to_i16(s[1])];
-        }
-    }
-    out
-}
-
-/// A 16-bit stereo WAV file of `frames` at [`RATE`].
-pub fn wav(frames: &[[i16; 2]]) -> Vec<u8> {
-    let data = (frames.len() * 4) as u32;
-    let mut out = Vec::with_capacity(44 + data as usize);
-    let mut put = |b: &[u8]| out.extend_from_slice(b);
-    put(b"RIFF");
-    put(&(36 + data).to_le_bytes());
-    put(b"WAVEfmt ");
-    put(&16u32.to_le_bytes()); // the format chunk's size
-    put(&1u16.to_le_bytes()); // integer PCM
-    put(&2u16.to_le_bytes()); // channels
-    put(&RATE.to_le_bytes());
-    put(&(RATE * 4).to_le_bytes()); // bytes per second
-    put(&4u16.to_le_bytes()); // bytes per frame
-    put(&16u16.to_le_bytes()); // bits per sample
-    put(b"data");
-    put(&data.to_le_bytes());
-    for f in frames {
-        put(&f[0].to_le_bytes());
-        put(&f[1].to_le_bytes());
-    }
-    out
-}
 
 /// The song rendered so far: PCM from frame 0, growing as the synthesiser goes.
 struct Rendered {
@@ -145,20 +63,16 @@ struct Shared {
     next: Mutex<Option<Arc<Rendered>>>,
     /// Where sound starts: the intro time the picture waits at.
     start: Mutex<Option<f64>>,
-    /// [`WAITING`], [`PLAYING`] or [`SILENT`].
-    state: AtomicU8,
-    /// The sound: intro time the device has played (unwrapped) at an instant.
-    heard: Mutex<Option<(f64, Instant)>>,
+    /// Where the sound is, for the picture clock.
+    state: SoundState,
+    /// The sound: intro time the device has played (unwrapped) at a wall
+    /// time, seconds from `epoch`.
+    heard: Mutex<Option<(f64, f64)>>,
+    /// The origin of the wall times in `heard`.
+    epoch: Instant,
     /// Times the device ran dry so far.
     underruns: AtomicU32,
 }
-
-/// The writer has not played yet: the picture waits.
-const WAITING: u8 = 0;
-/// The device plays: the picture follows it.
-const PLAYING: u8 = 1;
-/// No sound (no device, or it failed): the picture runs on its own.
-const SILENT: u8 = 2;
 
 fn get<T: Copy>(m: &Mutex<T>) -> T {
     *m.lock().unwrap_or_else(|e| e.into_inner())
@@ -200,7 +114,7 @@ impl Sound {
         let mut sound =
             Sound { song: Arc::new(Mutex::new(song.clone())), shared: None, plays: !options.mute, threads: Vec::new(), follow: None, epoch };
         let watch = options.watch.map(Path::to_path_buf);
-        let shared = Arc::new(Shared::new(&song, options));
+        let shared = Arc::new(Shared::new(&song, options, epoch));
         let (songs, s) = (sound.song.clone(), shared.clone());
         if options.mute {
             // The music still drives the picture's sync: a watched file is reloaded all the same.
@@ -230,15 +144,10 @@ impl Sound {
         let seconds = |i: Instant| i.saturating_duration_since(self.epoch).as_secs_f64();
         let Some(shared) = self.shared.as_ref().filter(|_| self.plays) else { return wall };
         let follow = self.follow.get_or_insert_with(|| Follow::new(wall, seconds(now)));
-        let t = match shared.state.load(Relaxed) {
-            WAITING => {
-                let t = *shared.start.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(wall);
-                *follow = Follow::new(t, seconds(now));
-                t
-            }
-            PLAYING => follow.at(seconds(now), get(&shared.heard).map(|(t, at)| (t, seconds(at)))),
-            _ => follow.at(seconds(now), None),
-        };
+        let state = shared.state.get();
+        // The sound starts where the picture first asks.
+        let start = if state == State::Waiting { *shared.start.lock().unwrap_or_else(|e| e.into_inner()).get_or_insert(wall) } else { wall };
+        let t = follow.picture(state, start, seconds(now), || get(&shared.heard));
         if !shared.looped && t * RATE as f64 >= shared.end.load(Relaxed) as f64 {
             shared.finish.store(true, Relaxed);
         }
@@ -256,7 +165,7 @@ impl Sound {
     /// (None when muted or silent): each is a gap the listener heard.
     pub fn underruns(&self) -> Option<u32> {
         let shared = self.shared.as_ref().filter(|_| self.plays)?;
-        (shared.state.load(Relaxed) == PLAYING).then(|| shared.underruns.load(Relaxed))
+        (shared.state.get() == State::Playing).then(|| shared.underruns.load(Relaxed))
     }
 
     /// The song the picture follows (`intro::moment`): the latest good one.
@@ -281,7 +190,7 @@ fn get_arc<T>(m: &Mutex<Arc<T>>) -> Arc<T> {
 }
 
 impl Shared {
-    fn new(song: &Song, options: &Options) -> Shared {
+    fn new(song: &Song, options: &Options, epoch: Instant) -> Shared {
         Shared {
             stop: AtomicBool::new(false),
             finish: AtomicBool::new(false),
@@ -290,8 +199,9 @@ impl Shared {
             current: Mutex::new(Arc::new(Rendered::new(song))),
             next: Mutex::new(None),
             start: Mutex::new(None),
-            state: AtomicU8::new(WAITING),
+            state: SoundState::new(),
             heard: Mutex::new(None),
+            epoch,
             underruns: AtomicU32::new(0),
         }
     }
@@ -303,6 +213,11 @@ impl Shared {
     /// Whether the writer stops now: the user quit before the end.
     fn quit(&self) -> bool {
         self.stopped() && !self.finish.load(Relaxed)
+    }
+
+    /// Frame `frame` of the unwrapped intro in the song: wrapped when looping.
+    fn wrap(&self, frame: u64) -> u64 {
+        if self.looped { frame % self.end.load(Relaxed) } else { frame }
     }
 }
 
@@ -358,11 +273,7 @@ fn watch_song(path: &Path, songs: &Mutex<Arc<Song>>, shared: &Shared, play: bool
 /// until the end (or forever when looping) or until stopped. Without a
 /// device it says so in one line and returns: the picture goes on alone.
 fn play(shared: &Shared) {
-    let wrap = |frame: u64| {
-        let end = shared.end.load(Relaxed);
-        if shared.looped { frame % end } else { frame }
-    };
-    let mut block = [[0i16; 2]; CHUNK];
+    let mut first = [[0i16; 2]; CHUNK];
     // Start where the picture waits, once the music is rendered that far.
     let origin = loop {
         if shared.stopped() {
@@ -370,7 +281,7 @@ fn play(shared: &Shared) {
         }
         if let Some(t) = get(&shared.start) {
             let frame = (t * RATE as f64).round() as u64;
-            if get_arc(&shared.current).fill(wrap(frame), &mut block) {
+            if get_arc(&shared.current).fill(shared.wrap(frame), &mut first) {
                 break frame;
             }
         }
@@ -382,51 +293,56 @@ fn play(shared: &Shared) {
         Ok(pcm) => pcm,
         Err(e) => return silent(shared, e),
     };
-    let began = Instant::now();
-    let mut written = 0u64;
-    while !shared.quit() {
-        let end = shared.end.load(Relaxed);
-        let at = origin + written;
-        if !shared.looped && at >= end {
-            break;
+    match writer::write(&mut pcm, &mut Playing { shared }, origin, RATE) {
+        Ok(Ended::PlayedOut | Ended::Stopped) => {}
+        Err(e) => silent(shared, e),
+    }
+}
+
+/// The rendered song as the writer's feed.
+struct Playing<'a> {
+    shared: &'a Shared,
+}
+
+impl Feed for Playing<'_> {
+    fn next(&mut self, at: u64, chunk: &mut [[i16; 2]; CHUNK]) -> Next {
+        let shared = self.shared;
+        if shared.quit() {
+            return Next::Stop;
         }
-        let from = wrap(at);
+        let end = shared.end.load(Relaxed);
+        if !shared.looped && at >= end {
+            return Next::End;
+        }
+        let from = shared.wrap(at);
         let n = CHUNK.min((end.max(from + 1) - from) as usize);
-        let chunk = &mut block[..n];
+        let chunk = &mut chunk[..n];
         let next = get_opt(&shared.next);
         if let Some(next) = next.filter(|next| next.fill(from, chunk)) {
             set(&shared.current, next);
             set(&shared.next, None);
         } else if !get_arc(&shared.current).fill(from, chunk) {
             // Not rendered yet (the synthesiser is far faster than real time: not expected).
-            if shared.stopped() {
-                return;
-            }
-            std::thread::sleep(Duration::from_millis(1));
-            continue;
+            return if shared.stopped() { Next::Stop } else { Next::Wait };
         }
-        let wrote = pcm.write(chunk);
-        shared.underruns.store(pcm.underruns(), Relaxed);
-        if let Err(e) = wrote {
-            return silent(shared, e);
-        }
-        written += n as u64;
-        let delay = pcm.delay();
-        let played = written.saturating_sub(delay);
-        set(&shared.heard, Some(((origin + played) as f64 / RATE as f64, Instant::now())));
-        shared.state.store(PLAYING, Relaxed);
-        if delay == 0 {
-            // A device that keeps no queue (a file, a null sink) takes sound
-            // as fast as it comes: hold it to real time.
-            let ahead = played as f64 / RATE as f64 - began.elapsed().as_secs_f64();
-            if ahead > 0.0 {
-                std::thread::sleep(Duration::from_secs_f64(ahead));
-            }
-        }
+        Next::Frames(n)
     }
-    if !shared.quit() {
-        pcm.drain();
-        set(&shared.heard, Some(((origin + written) as f64 / RATE as f64, Instant::now())));
+
+    fn now(&self) -> f64 {
+        self.shared.epoch.elapsed().as_secs_f64()
+    }
+
+    fn sleep(&self, seconds: f64) {
+        std::thread::sleep(Duration::from_secs_f64(seconds));
+    }
+
+    fn heard(&mut self, frame: u64, at: f64) {
+        set(&self.shared.heard, Some((frame as f64 / RATE as f64, at)));
+        self.shared.state.set(State::Playing);
+    }
+
+    fn underruns(&mut self, count: u32) {
+        self.shared.underruns.store(count, Relaxed);
     }
 }
 
@@ -436,9 +352,6 @@ fn get_opt<T>(m: &Mutex<Option<Arc<T>>>) -> Option<Arc<T>> {
 
 /// No sound: the picture goes on alone, and the user is told in one line.
 fn silent(shared: &Shared, e: raytro_pcm::Error) {
-    shared.state.store(SILENT, Relaxed);
-    let (what, reason) = e.parts();
-    let reason = String::from_utf8_lossy(reason);
-    let reason = if reason.is_empty() { String::new() } else { format!(" ({reason})") };
-    eprintln!("raytro: no sound: {what}{reason}; playing silent");
+    shared.state.set(State::Silent);
+    eprintln!("raytro: {}", String::from_utf8_lossy(&e.silent_line().concat()));
 }

@@ -6,6 +6,9 @@
 //! error. First, the synthesiser's real-time factor: the whole built-in
 //! song rendered on one core.
 
+
+pub mod shown;
+
 use crate::engine::fixed::List;
 use crate::engine::frame::Frame;
 use crate::engine::scene::Scene;
@@ -13,7 +16,8 @@ use crate::engine::subdivision::{Rule, Settings};
 use crate::engine::timeline::{Text, Timeline, MAX_TEXTS};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
-use crate::{audio, image, intro, render};
+use crate::headless::image;
+use crate::{audio, intro, render};
 use raytro_synth::Song;
 use std::fmt::Write as _;
 use std::time::Instant;

@@ -11,13 +11,16 @@
 
 use crate::engine::frame::Frame;
 use crate::engine::governor::{internal_size, Governor, Step, Steps};
+use crate::engine::present::{Presenter, Shown, Workers};
 use crate::engine::subdivision::{Settings, LADDER};
-use crate::engine::timeline::Timeline;
-use crate::{audio, bench, image, intro, player, render};
+use crate::engine::timeline::{Moment, Timeline};
+use crate::headless::image;
+use crate::present::{now_ns, Cores};
+use crate::{audio, bench, intro, player, render};
 use raytro_synth::Song;
 use std::fmt::Write as _;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// How the internal resolution is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -95,6 +98,15 @@ impl Replay {
     fn name(&self) -> String {
         config_name(self.config)
     }
+    /// Counts a shown frame; over budget is more than `period_ns` of work.
+    fn count(&mut self, shown: &Shown, period_ns: f64) {
+        self.frames += 1;
+        self.scale_sum += shown.plan.step.scale as f64;
+        self.rung_sum += shown.plan.step.rung as f64;
+        self.render_s += shown.render_ns as f64 * 1e-9;
+        self.upscale_s += shown.upscale_ns as f64 * 1e-9;
+        self.over_budget += (shown.work_ns() as f64 > period_ns) as usize;
+    }
 }
 
 fn config_name(c: Config) -> String {
@@ -110,57 +122,38 @@ fn config_name(c: Config) -> String {
 fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, size: (u32, u32), rate: f32, config: Config) -> Replay {
     let (w, h) = size;
     let settings = Settings { square: config.square, ..Settings::default() };
-    let period = Duration::from_secs_f32(1.0 / rate);
+    let period = 1e9 / rate as f64;
     // The player's buffers: the internal frame, sized for the window, and the
     // window's own.
     let mut inner = vec![0u32; (w * h) as usize];
-    let mut shown = vec![0u32; (w * h) as usize];
+    let mut window = vec![0u32; (w * h) as usize];
     let mut r = Replay { size, config, seconds: 0.0, frames: 0, over_budget: 0, scale_sum: 0.0, rung_sum: 0.0, render_s: 0.0, upscale_s: 0.0, samples: Vec::new() };
     for &(from, to) in spans {
         // Each span is a fresh `raytro --start FROM`.
-        let mut governor = match config.mode {
+        let governor = match config.mode {
             Mode::Governed(steps) => Governor::walking(steps, rate),
             Mode::Fixed(s) => Governor::fixed(s),
         };
-        let origin = Instant::now();
-        let mut next_frame = origin;
+        let mut presenter = Presenter::new(governor, rate, now_ns);
+        let origin = presenter.now();
         let mut next_sample = from;
         loop {
             // The player sleeps until the next frame is due.
-            let now = Instant::now();
-            if now < next_frame {
-                std::thread::sleep(next_frame - now);
+            let now = presenter.now();
+            if now < presenter.due() {
+                std::thread::sleep(Duration::from_nanos(presenter.due() - now));
             }
-            let now = Instant::now();
-            let t = from + (now - origin).as_secs_f32();
+            let now = presenter.now();
+            let t = from + ((now - origin) as f64 * 1e-9) as f32;
             if t >= to {
-                r.seconds += (now - origin).as_secs_f64();
+                r.seconds += (now - origin) as f64 * 1e-9;
                 break;
             }
-            next_frame = player::next_due(next_frame, now, period);
-            let chosen = governor.step();
-            let (iw, ih) = internal_size(w, h, chosen.scale);
-            // As the player: at full resolution straight into the window's
-            // buffer, else into its own and scaled up.
-            let in_window = (iw, ih) == (w, h);
-            let inner = &mut inner[..(iw * ih) as usize];
-            let began = Instant::now();
             let moment = intro::moment(timeline, song, t);
-            render::render(&Frame::new(&moment.scene, &moment.texts, iw, ih), &chosen.settings(&settings), if in_window { &mut shown } else { &mut *inner });
-            let rendered = Instant::now();
-            if !in_window {
-                render::upscale(inner, iw, ih, &mut shown, w, h);
-            }
-            let done = Instant::now();
-            governor.observe((done - began).as_secs_f32());
-            r.frames += 1;
-            r.scale_sum += chosen.scale as f64;
-            r.rung_sum += chosen.rung as f64;
-            r.render_s += (rendered - began).as_secs_f64();
-            r.upscale_s += (done - rendered).as_secs_f64();
-            r.over_budget += (done - began > period) as usize;
+            let shown = replay_frame(&mut presenter, &moment, size, &settings, &mut window, &mut inner, &mut Cores);
+            r.count(&shown, period);
             if t >= next_sample {
-                r.samples.push(Sample { t, step: chosen, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
+                r.samples.push(Sample { t, step: shown.plan.step, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
                 while next_sample <= t {
                     next_sample += step;
                 }
@@ -168,6 +161,15 @@ fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, siz
         }
     }
     r
+}
+
+/// One frame of the replay, as the player shows it: paced, then `moment`
+/// through the player's frame step into `window` (`size`), through `inner`
+/// below full resolution.
+pub(crate) fn replay_frame<'a, W: Workers<'a>>(presenter: &mut Presenter, moment: &Moment<'a>, size: (u32, u32), settings: &Settings, window: &mut [u32], inner: &mut [u32], workers: &mut W) -> Shown {
+    presenter.pace();
+    let plan = presenter.plan(size.0, size.1);
+    player::show(presenter, plan, moment, settings, window, inner, workers)
 }
 
 /// The frame shown at `sample`, rendered again, against the reference.

@@ -4,7 +4,7 @@
 
 use super::launch::{covers_screen, PATIENCE, RAYTRO, SCREEN};
 use super::x11::{self, Display, Window};
-use raytro::image::{compare, read_png};
+use raytro::headless::image::{compare, read_png};
 use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
