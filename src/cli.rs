@@ -291,20 +291,21 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
     if r.points && r.reference {
         return Err("--points shows the subdivision's traced points; --reference traces every pixel".into());
     }
-    r.times = match (time_at, from, to) {
-        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => return Err("give either --time or --from/--to, not both".into()),
-        (_, Some(a), Some(b)) if b < a => return Err(format!("--to {b} is before --from {a}")),
-        (_, Some(a), Some(b)) => Times::Range(a, b, rate.unwrap_or(30.0)),
-        (_, Some(_), None) => return Err("--from needs --to".into()),
-        (_, None, Some(_)) => return Err("--to needs --from".into()),
-        (t, None, None) => {
-            if rate.is_some() {
-                return Err("--rate goes with --from/--to".into());
-            }
-            Times::One(t.unwrap_or(0.0))
-        }
-    };
+    r.times = render_times(time_at, from, to, rate)?;
     Ok(Command::Render(r))
+}
+
+/// The frames `--time`, or `--from`, `--to` and `--rate`, ask for.
+fn render_times(time_at: Option<f32>, from: Option<f32>, to: Option<f32>, rate: Option<f32>) -> Result<Times, String> {
+    match (time_at, from, to) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Err("give either --time or --from/--to, not both".into()),
+        (_, Some(a), Some(b)) if b < a => Err(format!("--to {b} is before --from {a}")),
+        (_, Some(a), Some(b)) => Ok(Times::Range(a, b, rate.unwrap_or(30.0))),
+        (_, Some(_), None) => Err("--from needs --to".into()),
+        (_, None, Some(_)) => Err("--to needs --from".into()),
+        (_, None, None) if rate.is_some() => Err("--rate goes with --from/--to".into()),
+        (t, None, None) => Ok(Times::One(t.unwrap_or(0.0))),
+    }
 }
 
 fn parse_scene(p: &mut Parser) -> Result<Command, String> {

@@ -5,7 +5,7 @@
 //! must be close to it (PSNR floors) and the same on every instruction set.
 
 use raytro::engine::color::{encode, pack};
-use raytro::engine::test_support::sphere_roots;
+use raytro::engine::test_support::{self, sphere_roots};
 use raytro::engine::frame::Frame;
 use raytro::engine::glam::{DVec3, Vec3};
 use raytro::engine::scene::{Camera, Light, Material, Object, Scene, Shape, Texture};
@@ -202,7 +202,7 @@ fn check(name: &str, scene: &Scene, per_pixel_floor: f64, adaptive_floor: f64) {
     assert!(adaptive.psnr >= adaptive_floor, "{name}: square 8 {:.2} dB against the f64 trace, under {adaptive_floor} dB", adaptive.psnr);
     for isa in [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512] {
         if !isa.supported() {
-            eprintln!("SKIPPED part: this CPU has no {}", isa.name());
+            test_support::skip(&format!("part of {name}: this CPU has no {}", isa.name()));
             continue;
         }
         for square in [1, 8] {

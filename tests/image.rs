@@ -4,6 +4,7 @@
 
 use raytro::engine::frame::Frame;
 use raytro::engine::subdivision::{Rule, Settings, LADDER};
+use raytro::engine::test_support::skip;
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
 use raytro::engine::Isa;
@@ -65,10 +66,7 @@ fn every_instruction_set_gives_identical_frames() {
     let all = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
     let isas: Vec<Isa> = all.into_iter().filter(|isa| isa.supported()).collect();
     for isa in all.iter().filter(|isa| !isa.supported()) {
-        // Straight to stderr, past the harness's capture (which hides
-        // `eprintln!` of a passing test): a skip must show in the summary.
-        use std::io::Write;
-        let _ = writeln!(std::io::stderr(), "SKIPPED part of every_instruction_set_gives_identical_frames: this CPU has no {}", isa.name());
+        skip(&format!("part of every_instruction_set_gives_identical_frames: this CPU has no {}", isa.name()));
     }
     for time in moments(&t).into_iter().step_by(2) {
         let frames: Vec<Vec<u32>> = isas.iter().map(|&isa| adaptive(&t, time, &settings(8, Rule::Improved, isa)).0).collect();
@@ -113,7 +111,11 @@ fn square_eight_is_close_to_the_reference_and_traces_far_fewer_points() {
 #[test]
 fn every_rung_is_identical_on_every_instruction_set_and_thread_count() {
     let t = intro::builtin();
-    let isas: Vec<Isa> = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512].into_iter().filter(|isa| isa.supported()).collect();
+    let all = [Isa::Portable, Isa::Sse2, Isa::Avx2, Isa::Avx512];
+    let isas: Vec<Isa> = all.into_iter().filter(|isa| isa.supported()).collect();
+    for isa in all.iter().filter(|isa| !isa.supported()) {
+        skip(&format!("part of every_rung_is_identical_on_every_instruction_set_and_thread_count: this CPU has no {}", isa.name()));
+    }
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let many = rayon::ThreadPoolBuilder::new().num_threads(7).build().unwrap();
     // A glass shot and a shot of mirrors and text.

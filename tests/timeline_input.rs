@@ -10,7 +10,7 @@
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use raytro::intro::{load, Watched};
-use raytro::scene_json::scene_at;
+use raytro::headless::scene_json::scene_at;
 use raytro_engine::scene::{Scene, Shape, Texture};
 use raytro_engine::timeline::{Moment, Timeline};
 use serde_json::Value;

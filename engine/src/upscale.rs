@@ -115,11 +115,8 @@ mod tests {
         // Seeded sizes from 1 to 16384: the fixed-point position equals the
         // exactly computed one to half a weight step (plus the 2^-32 steps
         // summed over at most 16384 pixels).
-        let mut seed = 7u32;
-        let mut next = |n: u32| {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            1 + (seed >> 8) % n
-        };
+        let mut rng = crate::test_support::Rng(7);
+        let mut next = |n: u32| 1 + (rng.next_u64() >> 11) as u32 % n;
         for _ in 0..300 {
             let to = next(16384);
             let from = next(to);

@@ -2,8 +2,9 @@
 //! ALSA's default device opened at run time (`raytro-pcm`), and the picture
 //! clock following what the device has played. One pthread renders the song
 //! from frame 0 up to where the picture starts (the picture waits there),
-//! then writes from there to the intro's end. Without a device or libasound
-//! it says so in one line and the picture runs on its own.
+//! then writes from there to the intro's end with the player's writer loop
+//! (`raytro_pcm::writer`). Without a device or libasound it says so in one
+//! line and the picture runs on its own.
 
 use crate::sys;
 use core::ffi::c_void;

@@ -291,6 +291,35 @@ unsafe extern "C" fn refuse_shm(_: *mut Display, _: *mut c_void) -> c_int {
     0
 }
 
+/// Creates and maps a `width × height` window titled "raytro" on `root`,
+/// with its class, process id, close button and input; returns it and the
+/// close button's atom.
+///
+/// # Safety
+/// `display` is open on `x`, and `root` is a root window of it.
+unsafe fn create(x: &Xlib, display: *mut Display, root: Xid, width: u32, height: u32) -> (Xid, Atom) {
+    // SAFETY: Xlib calls with the open display and objects made on it;
+    // strings are NUL-terminated (the caller's contract).
+    unsafe {
+        let window = (x.XCreateSimpleWindow)(display, root, 0, 0, width, height, 0, 0, 0);
+        (x.XStoreName)(display, window, c"raytro".as_ptr());
+        let atom = |name: &CStr| (x.XInternAtom)(display, name.as_ptr(), 0);
+        // Instance and class, each NUL-terminated, as ICCCM has them.
+        let class = b"raytro\0raytro\0";
+        (x.XChangeProperty)(display, window, atom(c"WM_CLASS"), XA_STRING, 8, PROP_MODE_REPLACE, class.as_ptr(), class.len() as c_int);
+        let pid = sys::getpid() as c_long;
+        (x.XChangeProperty)(display, window, atom(c"_NET_WM_PID"), XA_CARDINAL, 32, PROP_MODE_REPLACE, (&raw const pid).cast(), 1);
+        let mut wm_delete = atom(c"WM_DELETE_WINDOW");
+        (x.XSetWMProtocols)(display, window, &mut wm_delete, 1);
+        let input = KEY_PRESS_MASK | KEY_RELEASE_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK | FOCUS_CHANGE_MASK;
+        (x.XSelectInput)(display, window, input);
+        // Auto-repeat as presses alone, without a release between them.
+        (x.XkbSetDetectableAutoRepeat)(display, 1, null_mut());
+        (x.XMapWindow)(display, window);
+        (window, wm_delete)
+    }
+}
+
 impl Window {
     /// Opens the display named by `DISPLAY` and maps a `width × height`
     /// window titled "raytro". Errors name the problem.
@@ -312,32 +341,20 @@ impl Window {
             let screen = (x.XDefaultScreen)(display);
             let visual = (x.XDefaultVisual)(display, screen);
             let depth = (x.XDefaultDepth)(display, screen);
+            // The default visual of a screen of an open display is never null.
             let v = &*visual;
             if v.class != TRUE_COLOR || v.red_mask != 0xff0000 || v.green_mask != 0xff00 || v.blue_mask != 0xff || depth < 24 {
                 return Err([b"the X display is not 24-bit TrueColor", b"", b"", b""]);
             }
             let root = (x.XRootWindow)(display, screen);
-            let window = (x.XCreateSimpleWindow)(display, root, 0, 0, width, height, 0, 0, 0);
-            (x.XStoreName)(display, window, c"raytro".as_ptr());
-            let atom = |name: &CStr| (x.XInternAtom)(display, name.as_ptr(), 0);
-            // Instance and class, each NUL-terminated, as ICCCM has them.
-            let class = b"raytro\0raytro\0";
-            (x.XChangeProperty)(display, window, atom(c"WM_CLASS"), XA_STRING, 8, PROP_MODE_REPLACE, class.as_ptr(), class.len() as c_int);
-            let pid = sys::getpid() as c_long;
-            (x.XChangeProperty)(display, window, atom(c"_NET_WM_PID"), XA_CARDINAL, 32, PROP_MODE_REPLACE, (&raw const pid).cast(), 1);
-            let mut wm_delete = atom(c"WM_DELETE_WINDOW");
-            (x.XSetWMProtocols)(display, window, &mut wm_delete, 1);
-            let input = KEY_PRESS_MASK | KEY_RELEASE_MASK | EXPOSURE_MASK | STRUCTURE_NOTIFY_MASK | FOCUS_CHANGE_MASK;
-            (x.XSelectInput)(display, window, input);
-            // Auto-repeat as presses alone, without a release between them.
-            (x.XkbSetDetectableAutoRepeat)(display, 1, null_mut());
-            (x.XMapWindow)(display, window);
+            let (window, wm_delete) = create(&x, display, root, width, height);
             let shm = Xext::load().filter(|e| (e.XShmQueryExtension)(display) != 0);
             // Both limits are in 4-byte units; 0 means no BIG-REQUESTS.
             let units = match (x.XExtendedMaxRequestSize)(display) {
                 0 => (x.XMaxRequestSize)(display),
                 n => n,
             };
+            let atom = |name: &CStr| (x.XInternAtom)(display, name.as_ptr(), 0);
             Ok(Window {
                 net_wm_state: atom(c"_NET_WM_STATE"),
                 fullscreen: atom(c"_NET_WM_STATE_FULLSCREEN"),

@@ -111,14 +111,14 @@ impl Follow {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use raytro_engine::test_support::Rng;
 
     const RATE: f64 = 44_100.0;
     const FRAME: f64 = 1.0 / 60.0;
 
-    /// A seeded generator of numbers in [0, 1).
-    fn uniform(seed: &mut u64) -> f64 {
-        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    /// Seeded numbers in [0, 1) from the tests' one generator.
+    fn uniform(rng: &mut Rng) -> f64 {
+        rng.unit()
     }
 
     /// Plays `seconds` at ~60 frames a second with jittery frame times; the
@@ -127,7 +127,7 @@ mod tests {
     /// moments. Returns the worst |picture - heard| after the first second,
     /// and whether the picture ever went backwards.
     fn play(start: f64, speed: f64, period: f64, seconds: f64, seed: u64) -> (f64, bool) {
-        let mut seed = seed;
+        let mut seed = Rng(seed);
         let heard = |wall: f64| start + speed * wall;
         let mut clock = Follow::new(0.0, 0.0);
         let (mut wall, mut last, mut worst, mut backwards) = (0.0, f64::NEG_INFINITY, 0.0f64, false);

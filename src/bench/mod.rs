@@ -216,16 +216,6 @@ impl SynthSpeed {
 pub fn run(options: &Options) -> Result<(), String> {
     let timeline = intro::builtin();
     let song = audio::builtin();
-    let duration = timeline.duration();
-    // One moment per second of the intro; the quick run takes every 11th.
-    let step = if options.quick { 11 } else { 1 };
-    let seconds: Vec<f32> = (0..duration.floor() as u32).step_by(step).map(|s| s as f32 + 0.5).collect();
-    let mut configs = vec![Config { name: "thesis", width: 1024, height: 768, times: vec![0.0], thesis: true }];
-    if !options.quick {
-        configs.push(Config { name: "intro", width: 1280, height: 720, times: seconds.clone(), thesis: false });
-    }
-    configs.push(Config { name: "intro", width: 1920, height: 1080, times: seconds, thesis: false });
-    let squares: &[u32] = if options.quick { &QUICK_SQUARES } else { &SQUARES };
     let with_flip = !options.quick && cfg!(feature = "flip");
     if !options.quick && !with_flip {
         println!("(no ꟻLIP column: build with `--features flip`, which needs a C++ compiler)");
@@ -234,47 +224,75 @@ pub fn run(options: &Options) -> Result<(), String> {
     let synth = SynthSpeed::measure(3);
     println!("{}\n", synth.line());
     println!("{}", header_line());
+    let squares: &[u32] = if options.quick { &QUICK_SQUARES } else { &SQUARES };
     let mut rows = Vec::new();
-    for config in &configs {
-        // The thesis preset is one still frame: repeat it so the median means something.
-        let repeats = match (config.thesis, options.quick) {
-            (true, true) => 10,
-            (true, false) => 30,
-            (false, true) => 1,
-            (false, false) => 3,
-        };
-        let mut tallies: Vec<Tally> = Vec::new();
-        for &square in squares {
-            if square == 1 {
-                tallies.push(Tally::new(None));
-            } else {
-                tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
-            }
-        }
-        // Render by render, every configuration in turn: the machine's speed
-        // drifts over a run, and this way each configuration sees the same
-        // drift, so their ratios hold.
-        let mut reference = vec![0; (config.width * config.height) as usize];
-        let mut buffer = reference.clone();
-        for &t in &config.times {
-            let m = shown_at(&timeline, &song, config, t);
-            render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
-            for repeat in 0..repeats {
-                for tally in &mut tallies {
-                    tally.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
-                }
-            }
-        }
-        for tally in tallies {
-            let row = tally.row(config);
-            println!("{}", row_line(&row));
-            rows.push(row);
-        }
+    for config in &configs(timeline.duration(), options.quick) {
+        rows.extend(measure(&timeline, &song, config, squares, options.quick, with_flip));
     }
     println!();
     for line in verdicts(&rows) {
         println!("{line}");
     }
+    write_reports(options, &rows, &synth)
+}
+
+/// The presets measured: the thesis's still frame, and the intro at one
+/// moment per second (every 11th in the quick run).
+fn configs(duration: f32, quick: bool) -> Vec<Config> {
+    let step = if quick { 11 } else { 1 };
+    let seconds: Vec<f32> = (0..duration.floor() as u32).step_by(step).map(|s| s as f32 + 0.5).collect();
+    let mut configs = vec![Config { name: "thesis", width: 1024, height: 768, times: vec![0.0], thesis: true }];
+    if !quick {
+        configs.push(Config { name: "intro", width: 1280, height: 720, times: seconds.clone(), thesis: false });
+    }
+    configs.push(Config { name: "intro", width: 1920, height: 1080, times: seconds, thesis: false });
+    configs
+}
+
+/// Every square size and rule of `squares` on `config`: a row each, printed
+/// as it is done.
+fn measure(timeline: &Timeline, song: &Song, config: &Config, squares: &[u32], quick: bool, with_flip: bool) -> Vec<Row> {
+    // The thesis preset is one still frame: repeat it so the median means something.
+    let repeats = match (config.thesis, quick) {
+        (true, true) => 10,
+        (true, false) => 30,
+        (false, true) => 1,
+        (false, false) => 3,
+    };
+    let mut tallies: Vec<Tally> = Vec::new();
+    for &square in squares {
+        if square == 1 {
+            tallies.push(Tally::new(None));
+        } else {
+            tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
+        }
+    }
+    // Render by render, every configuration in turn: the machine's speed
+    // drifts over a run, and this way each configuration sees the same
+    // drift, so their ratios hold.
+    let mut reference = vec![0; (config.width * config.height) as usize];
+    let mut buffer = reference.clone();
+    for &t in &config.times {
+        let m = shown_at(timeline, song, config, t);
+        render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
+        for repeat in 0..repeats {
+            for tally in &mut tallies {
+                tally.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
+            }
+        }
+    }
+    tallies
+        .into_iter()
+        .map(|tally| {
+            let row = tally.row(config);
+            println!("{}", row_line(&row));
+            row
+        })
+        .collect()
+}
+
+/// Writes the table, the CSV and the chart into `options.out`.
+fn write_reports(options: &Options, rows: &[Row], synth: &SynthSpeed) -> Result<(), String> {
     std::fs::create_dir_all(&options.out).map_err(|e| format!("{}: {e}", options.out.display()))?;
     let write = |name: &str, text: String| {
         let path = options.out.join(name);
@@ -286,9 +304,9 @@ pub fn run(options: &Options) -> Result<(), String> {
         if options.quick { " --quick" } else { "" },
         options.out.display()
     );
-    write("bench.md", markdown(&rows, &synth, options.quick, &command))?;
-    write("bench.csv", csv(&rows))?;
-    write("speed-error.svg", svg(&rows))?;
+    write("bench.md", markdown(rows, synth, options.quick, &command))?;
+    write("bench.csv", csv(rows))?;
+    write("speed-error.svg", svg(rows))?;
     println!("wrote {}", ["bench.md", "bench.csv", "speed-error.svg"].map(|f| options.out.join(f).display().to_string()).join(", "));
     Ok(())
 }

@@ -312,25 +312,30 @@ fn svg(replays: &[Replay], duration: f32) -> String {
         let _ = writeln!(s, "<text x=\"{0}\" y=\"{1}\" transform=\"rotate(-90 {0} {1})\" text-anchor=\"middle\">scale, rung</text>", x0 - 34.0, ys + sh / 2.0);
         for (k, r) in these.iter().enumerate() {
             let c = colours[k % colours.len()];
-            // Break the line between spans (gaps of more than two sample steps).
-            let mut path = String::new();
-            let mut scale_path = String::new();
-            let mut rung_path = String::new();
-            let mut last = f32::NEG_INFINITY;
-            for x_ in &r.samples {
-                let cmd = if x_.t - last > 2.0 { " M" } else { " L" };
-                last = x_.t;
-                let _ = write!(path, "{cmd}{:.1},{:.1}", x(x_.t), y(x_.psnr));
-                let _ = write!(scale_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(x_.step.scale));
-                let _ = write!(rung_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(1.0 - x_.step.rung as f32 / RUNGS));
-            }
-            let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", path.trim_start());
-            let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", scale_path.trim_start());
-            let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1\" stroke-dasharray=\"4 3\"/>", rung_path.trim_start());
+            lines(&mut s, r, c, x, y, yscale);
             let (mean, _, _) = r.psnr();
             let _ = writeln!(s, "<text x=\"{}\" y=\"{}\" fill=\"{c}\">{} ({:.1} fps, {:.1} dB)</text>", x0 + pw + 8.0, y0 + 14.0 + 28.0 * k as f64, r.name(), r.fps(), mean);
         }
     }
     s += "</svg>\n";
     s
+}
+
+/// The PSNR, scale and rung lines of one replay in colour `c`, broken
+/// between spans (gaps of more than two sample steps).
+fn lines(s: &mut String, r: &Replay, c: &str, x: impl Fn(f32) -> f64, y: impl Fn(f64) -> f64, yscale: impl Fn(f32) -> f64) {
+    let mut path = String::new();
+    let mut scale_path = String::new();
+    let mut rung_path = String::new();
+    let mut last = f32::NEG_INFINITY;
+    for x_ in &r.samples {
+        let cmd = if x_.t - last > 2.0 { " M" } else { " L" };
+        last = x_.t;
+        let _ = write!(path, "{cmd}{:.1},{:.1}", x(x_.t), y(x_.psnr));
+        let _ = write!(scale_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(x_.step.scale));
+        let _ = write!(rung_path, "{cmd}{:.1},{:.1}", x(x_.t), yscale(1.0 - x_.step.rung as f32 / RUNGS));
+    }
+    let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", path.trim_start());
+    let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\"/>", scale_path.trim_start());
+    let _ = writeln!(s, "<path d=\"{}\" fill=\"none\" stroke=\"{c}\" stroke-width=\"1\" stroke-dasharray=\"4 3\"/>", rung_path.trim_start());
 }

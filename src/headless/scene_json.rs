@@ -2,7 +2,7 @@
 //! `docs/scene-json.md`), so other renderers can check ours.
 
 use raytro_engine::glam::Vec3;
-use raytro_engine::scene::{light_id, plane_axes, Shape, Texture};
+use raytro_engine::scene::{light_id, plane_axes, Scene, Shape, Texture};
 use raytro_engine::timeline::Timeline;
 use raytro_synth::Song;
 use serde_json::{json, Value};
@@ -23,42 +23,6 @@ fn v(v: Vec3) -> Value {
 pub fn scene_at(timeline: &Timeline, song: &Song, t: f32) -> Value {
     let m = crate::intro::moment(timeline, song, t);
     let s = &m.scene;
-    let materials: Vec<Value> = s
-        .materials
-        .iter()
-        .enumerate()
-        .map(|(i, mat)| {
-            let texture = match mat.texture {
-                Texture::Plain => json!({ "kind": "plain" }),
-                Texture::Checker { scale } => json!({ "kind": "checker", "scale": num(scale) }),
-            };
-            json!({
-                "index": i,
-                "name": timeline.materials.get(i).map(|d| timeline.str(d.name)),
-                "color": v(mat.color), "color2": v(mat.color2), "texture": texture,
-                "ambient": num(mat.ambient), "diffuse": num(mat.diffuse), "specular": num(mat.specular),
-                "shininess": num(mat.shininess), "reflection": num(mat.reflection),
-                "refraction": num(mat.refraction), "ior": num(mat.ior),
-            })
-        })
-        .collect();
-    let objects: Vec<Value> = s
-        .objects
-        .iter()
-        .enumerate()
-        .map(|(id, o)| match o.shape {
-            Shape::Sphere { center, radius } => {
-                json!({ "id": id, "type": "sphere", "center": v(center), "radius": num(radius), "material": o.material })
-            }
-            Shape::Plane { center, normal, size } => {
-                let (u, w) = plane_axes(normal.try_normalize().unwrap_or(Vec3::Y));
-                json!({
-                    "id": id, "type": "plane", "center": v(center), "normal": v(normal),
-                    "size": [num(size.x), num(size.y)], "u": v(u), "v": v(w), "material": o.material,
-                })
-            }
-        })
-        .collect();
     let lights: Vec<Value> = s
         .lights
         .iter()
@@ -83,9 +47,51 @@ pub fn scene_at(timeline: &Timeline, song: &Song, t: f32) -> Value {
         "zenith": v(s.zenith),
         "ambient": v(s.ambient),
         "fade": num(s.fade),
-        "materials": materials,
-        "objects": objects,
+        "materials": materials(timeline, s),
+        "objects": objects(s),
         "lights": lights,
         "texts": texts,
     })
+}
+
+/// The scene's materials, with the timeline's names for them.
+fn materials(timeline: &Timeline, s: &Scene) -> Vec<Value> {
+    s.materials
+        .iter()
+        .enumerate()
+        .map(|(i, mat)| {
+            let texture = match mat.texture {
+                Texture::Plain => json!({ "kind": "plain" }),
+                Texture::Checker { scale } => json!({ "kind": "checker", "scale": num(scale) }),
+            };
+            json!({
+                "index": i,
+                "name": timeline.materials.get(i).map(|d| timeline.str(d.name)),
+                "color": v(mat.color), "color2": v(mat.color2), "texture": texture,
+                "ambient": num(mat.ambient), "diffuse": num(mat.diffuse), "specular": num(mat.specular),
+                "shininess": num(mat.shininess), "reflection": num(mat.reflection),
+                "refraction": num(mat.refraction), "ior": num(mat.ior),
+            })
+        })
+        .collect()
+}
+
+/// The scene's spheres and planes (a plane with its two in-plane axes).
+fn objects(s: &Scene) -> Vec<Value> {
+    s.objects
+        .iter()
+        .enumerate()
+        .map(|(id, o)| match o.shape {
+            Shape::Sphere { center, radius } => {
+                json!({ "id": id, "type": "sphere", "center": v(center), "radius": num(radius), "material": o.material })
+            }
+            Shape::Plane { center, normal, size } => {
+                let (u, w) = plane_axes(normal.try_normalize().unwrap_or(Vec3::Y));
+                json!({
+                    "id": id, "type": "plane", "center": v(center), "normal": v(normal),
+                    "size": [num(size.x), num(size.y)], "u": v(u), "v": v(w), "material": o.material,
+                })
+            }
+        })
+        .collect()
 }

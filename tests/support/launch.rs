@@ -30,12 +30,9 @@ pub fn packed() -> PathBuf {
     path
 }
 
-/// Says `SKIPPED: reason` straight to stderr, past the test harness's
-/// capture: a skip must show.
-pub fn skip(reason: &str) {
-    use std::io::Write;
-    let _ = writeln!(std::io::stderr(), "SKIPPED: {reason}");
-}
+/// The workspace's one skip: fails the test unless `RAYTRO_ALLOW_SKIP` is
+/// set, then says `SKIPPED: reason` past the harness's capture.
+pub use raytro::engine::test_support::skip;
 
 /// The variable that makes a missing Xvfb a failure instead of a skip; CI
 /// (`.ci/run`) sets it.

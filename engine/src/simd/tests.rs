@@ -106,7 +106,7 @@ fn avx_agrees_with_portable() {
         // SAFETY: the CPU was just checked for AVX2.
         unsafe { run() }
     } else {
-        eprintln!("SKIPPED: this CPU has no AVX2");
+        crate::test_support::skip("this CPU has no AVX2");
     }
     // The same code compiled for AVX-512 (other registers, mask compares).
     if crate::Isa::Avx512.supported() {
@@ -117,6 +117,6 @@ fn avx_agrees_with_portable() {
         // SAFETY: the CPU was just checked for AVX-512.
         unsafe { run512() }
     } else {
-        eprintln!("SKIPPED: this CPU has no AVX-512");
+        crate::test_support::skip("this CPU has no AVX-512");
     }
 }
