@@ -296,10 +296,12 @@ mod tests {
         (0..steps.count()).find(|&i| steps.at(i) == step)
     }
 
-    /// Seeded numbers in 0..1 from the tests' one generator.
-    fn uniform(seed: u32) -> impl FnMut() -> f32 {
-        let mut rng = crate::test_support::Rng(seed as u64 | 1 << 32);
-        move || rng.unit() as f32
+    /// A seeded generator of numbers in 0..1.
+    fn uniform(mut seed: u32) -> impl FnMut() -> f32 {
+        move || {
+            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
+            (seed >> 8) as f32 / (1u32 << 24) as f32
+        }
     }
 
     #[test]
