@@ -3,10 +3,12 @@
 //! close button quit with 0, the intro ends (or loops) on the clock, a
 //! `--timeline` file reloads, keys held at launch do nothing, a 16-bit
 //! display and no display at all are one plain line each. Where Xvfb is not
-//! installed the window tests say SKIPPED, or fail under `RAYTRO_REQUIRE_X`.
+//! installed the window tests fail saying SKIPPED, or pass saying so under
+//! `RAYTRO_ALLOW_SKIP`, and fail under `RAYTRO_REQUIRE_X` all the same.
 
 mod support;
 
+use raytro::engine::test_support::ALLOW_SKIP;
 use raytro::headless::image::compare;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -210,25 +212,29 @@ fn a_16_bit_display_is_one_plain_line() {
 }
 
 #[test]
-fn without_xvfb_window_tests_skip_aloud_unless_x_is_required() {
+fn without_xvfb_window_tests_fail_unless_skips_are_allowed_and_x_is_not_required() {
     // This test binary again, on one window test, with nothing on PATH.
     let me = std::env::current_exe().unwrap();
     let empty = scratch("no-xvfb").join("empty");
     std::fs::create_dir_all(&empty).unwrap();
-    let run = |required: Option<&str>| {
+    let run = |allowed: bool, required: bool| {
         let mut c = Command::new(&me);
-        c.args(["--exact", "close_button_quits_with_status_0"]).env("PATH", &empty).env_remove(REQUIRE_X);
-        if let Some(v) = required {
-            c.env(REQUIRE_X, v);
+        c.args(["--exact", "close_button_quits_with_status_0"]).env("PATH", &empty).env_remove(REQUIRE_X).env_remove(ALLOW_SKIP);
+        if allowed {
+            c.env(ALLOW_SKIP, "1");
         }
-        x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"))
+        if required {
+            c.env(REQUIRE_X, "1");
+        }
+        let out = x11::run(c, PATIENCE).unwrap_or_else(|e| panic!("{e}"));
+        (out.status.success(), format!("{}{}", out.stdout, out.stderr))
     };
-    let skipped = run(None);
-    assert!(skipped.status.success(), "without {REQUIRE_X}: {}\n{}{}", skipped.status, skipped.stdout, skipped.stderr);
-    assert!(skipped.stderr.contains("SKIPPED: Xvfb not installed"), "a skip must say so: {}", skipped.stderr);
-    let required = run(Some("1"));
-    assert!(!required.status.success(), "{REQUIRE_X}=1 without Xvfb passed: {}{}", required.stdout, required.stderr);
-    let said = format!("{}{}", required.stdout, required.stderr);
+    let (passed, said) = run(false, false);
+    assert!(!passed && said.contains("SKIPPED: Xvfb not installed") && said.contains(ALLOW_SKIP), "without {ALLOW_SKIP} a skip fails, saying why: {said}");
+    let (passed, said) = run(true, false);
+    assert!(passed && said.contains("SKIPPED: Xvfb not installed"), "with {ALLOW_SKIP} a skip passes and says so: {said}");
+    let (passed, said) = run(true, true);
+    assert!(!passed, "{REQUIRE_X}=1 without Xvfb passed: {said}");
     assert!(said.contains(REQUIRE_X) && said.contains("Xvfb is not installed"), "the failure names the cause: {said}");
 }
 
