@@ -6,6 +6,7 @@ use lexopt::{Arg, Parser};
 use raytro_engine::frame::MAX_SIDE;
 use raytro_engine::governor::Steps;
 use raytro_engine::subdivision::{Rule, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
+use raytro_lex::NotSeconds;
 use std::path::PathBuf;
 
 pub const USAGE: &str = "\
@@ -290,20 +291,21 @@ fn parse_render(p: &mut Parser) -> Result<Command, String> {
     if r.points && r.reference {
         return Err("--points shows the subdivision's traced points; --reference traces every pixel".into());
     }
-    r.times = match (time_at, from, to) {
-        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => return Err("give either --time or --from/--to, not both".into()),
-        (_, Some(a), Some(b)) if b < a => return Err(format!("--to {b} is before --from {a}")),
-        (_, Some(a), Some(b)) => Times::Range(a, b, rate.unwrap_or(30.0)),
-        (_, Some(_), None) => return Err("--from needs --to".into()),
-        (_, None, Some(_)) => return Err("--to needs --from".into()),
-        (t, None, None) => {
-            if rate.is_some() {
-                return Err("--rate goes with --from/--to".into());
-            }
-            Times::One(t.unwrap_or(0.0))
-        }
-    };
+    r.times = render_times(time_at, from, to, rate)?;
     Ok(Command::Render(r))
+}
+
+/// The frames `--time`, or `--from`, `--to` and `--rate`, ask for.
+fn render_times(time_at: Option<f32>, from: Option<f32>, to: Option<f32>, rate: Option<f32>) -> Result<Times, String> {
+    match (time_at, from, to) {
+        (Some(_), Some(_), _) | (Some(_), _, Some(_)) => Err("give either --time or --from/--to, not both".into()),
+        (_, Some(a), Some(b)) if b < a => Err(format!("--to {b} is before --from {a}")),
+        (_, Some(a), Some(b)) => Ok(Times::Range(a, b, rate.unwrap_or(30.0))),
+        (_, Some(_), None) => Err("--from needs --to".into()),
+        (_, None, Some(_)) => Err("--to needs --from".into()),
+        (_, None, None) if rate.is_some() => Err("--rate goes with --from/--to".into()),
+        (t, None, None) => Ok(Times::One(t.unwrap_or(0.0))),
+    }
 }
 
 fn parse_scene(p: &mut Parser) -> Result<Command, String> {
@@ -378,15 +380,16 @@ fn text(p: &mut Parser, flag: &str) -> Result<String, String> {
     v.into_string().map_err(|v| format!("{flag}: `{}` is not valid text", v.to_string_lossy()))
 }
 
-/// A time in seconds: finite and not negative. Read by the engine's number
-/// reader, as the timeline and the 64 KiB build read it, so that the same
-/// text is the same moment everywhere.
+/// A time in seconds: finite and not negative. Read by the reader the 64
+/// KiB build reads its times with (`raytro_lex::seconds`), on the number
+/// grammar of the timeline, so that the same text is the same moment
+/// everywhere.
 fn time(p: &mut Parser, flag: &str) -> Result<f32, String> {
     let s = text(p, flag)?;
-    match raytro_engine::timeline::decimal(&s).ok_or(()) {
-        Ok(t) if t.is_finite() && t >= 0.0 => Ok(t),
-        Ok(t) if t < 0.0 => Err(format!("{flag} {s}: times cannot be negative")),
-        _ => Err(format!("{flag}: expected a time in seconds, got `{s}`")),
+    match raytro_lex::seconds(&s) {
+        Ok(t) => Ok(t),
+        Err(NotSeconds::Negative) => Err(format!("{flag} {s}: times cannot be negative")),
+        Err(NotSeconds::NotANumber) => Err(format!("{flag}: expected a time in seconds, got `{s}`")),
     }
 }
 
