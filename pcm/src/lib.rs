@@ -8,32 +8,47 @@
 #![no_std]
 
 pub mod clock;
+#[cfg(windows)]
+mod waveout;
+#[cfg(windows)]
+pub use waveout::{Error, Pcm};
 
+#[cfg(unix)]
 use core::ffi::{c_char, c_int, c_long, c_uint, c_ulong, c_void, CStr};
+#[cfg(unix)]
 use core::ptr::null_mut;
 
+#[cfg(unix)]
 #[link(name = "c")]
 unsafe extern "C" {
     fn dlopen(file: *const c_char, mode: c_int) -> *mut c_void;
     fn dlsym(lib: *mut c_void, name: *const c_char) -> *mut c_void;
 }
 
+#[cfg(unix)]
 const RTLD_NOW: c_int = 2;
 // Constants of alsa/pcm.h.
+#[cfg(unix)]
 const STREAM_PLAYBACK: c_int = 0;
+#[cfg(unix)]
 const FORMAT_S16_LE: c_int = 2;
+#[cfg(unix)]
 const ACCESS_RW_INTERLEAVED: c_int = 3;
+#[cfg(unix)]
 const EAGAIN: c_long = 11;
 /// What a write returns once the device has run dry (an underrun).
+#[cfg(unix)]
 const EPIPE: c_long = 32;
 
 /// libasound's error hook. It is variadic in C (`fmt, ...`); the handler
 /// below takes only the fixed arguments, which on the System V ABI arrive in
 /// the same registers either way, and reads none of them.
+#[cfg(unix)]
 type ErrorHandler = unsafe extern "C" fn(*const c_char, c_int, *const c_char, c_int, *const c_char);
 
 /// Declares the table of libasound functions and its loader: `dlopen` the
 /// library, `dlsym` every name; None if the library or any symbol is missing.
+#[cfg(unix)]
 macro_rules! library {
     ($table:ident = $file:literal { $(fn $name:ident($($arg:ty),*) -> $ret:ty;)* }) => {
         struct $table {
@@ -63,6 +78,7 @@ macro_rules! library {
     };
 }
 
+#[cfg(unix)]
 library!(Alsa = c"libasound.so.2" {
     fn snd_lib_error_set_handler(Option<ErrorHandler>) -> c_int;
     fn snd_pcm_open(*mut *mut c_void, *const c_char, c_int, c_int) -> c_int;
@@ -77,9 +93,11 @@ library!(Alsa = c"libasound.so.2" {
 
 /// libasound would print its own diagnostics on stderr; the caller says
 /// what matters in one line instead.
+#[cfg(unix)]
 unsafe extern "C" fn quiet(_: *const c_char, _: c_int, _: *const c_char, _: c_int, _: *const c_char) {}
 
 /// Why there is no sound.
+#[cfg(unix)]
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Error {
     /// `libasound.so.2` (or one of its functions) cannot be loaded.
@@ -92,6 +110,7 @@ pub enum Error {
     Write(&'static CStr),
 }
 
+#[cfg(unix)]
 impl Error {
     /// What went wrong, in words, and ALSA's reason (empty if none).
     pub fn parts(&self) -> (&'static str, &'static [u8]) {
@@ -105,6 +124,7 @@ impl Error {
 }
 
 /// An open playback device.
+#[cfg(unix)]
 pub struct Pcm {
     alsa: Alsa,
     handle: *mut c_void,
@@ -112,8 +132,10 @@ pub struct Pcm {
 }
 
 // SAFETY: the handle is used from one thread at a time (it moves with `Pcm`).
+#[cfg(unix)]
 unsafe impl Send for Pcm {}
 
+#[cfg(unix)]
 impl Pcm {
     /// Opens the `default` device for 16-bit stereo at `rate` frames per
     /// second, with about `latency_us` microseconds of buffer.
@@ -181,6 +203,7 @@ impl Pcm {
     }
 }
 
+#[cfg(unix)]
 impl Drop for Pcm {
     fn drop(&mut self) {
         // SAFETY: the handle is closed once.
@@ -189,6 +212,7 @@ impl Drop for Pcm {
 }
 
 /// ALSA's text for error `e` (a static string of libasound's).
+#[cfg(unix)]
 fn reason(alsa: &Alsa, e: c_int) -> &'static CStr {
     // SAFETY: snd_strerror returns a static NUL-terminated string (or null).
     unsafe {
