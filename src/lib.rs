@@ -5,6 +5,8 @@
 pub mod audio;
 pub mod bench;
 pub mod cli;
+#[cfg(windows)]
+pub mod console;
 pub mod image;
 pub mod intro;
 pub mod player;

@@ -2,6 +2,9 @@
 //! 2 bad input (flags, sizes, times, timeline or song file), 1 anything else that
 //! stopped it (no display, a file that cannot be written).
 
+// On Windows a GUI program: a double click opens no console (see `console`).
+#![cfg_attr(windows, windows_subsystem = "windows")]
+
 use raytro::cli::{self, Command, Times};
 use raytro::engine::frame::Frame;
 use raytro::engine::governor::Steps;
@@ -20,6 +23,8 @@ enum Failure {
 }
 
 fn main() -> ExitCode {
+    #[cfg(windows)]
+    raytro::console::attach();
     // A panic is a bug; still, the user gets one line, not a backtrace.
     std::panic::set_hook(Box::new(|info| {
         let message = info.payload().downcast_ref::<&str>().map(|s| s.to_string())

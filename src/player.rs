@@ -74,6 +74,8 @@ pub fn run(args: &Play, source: Source, timeline: Timeline, song: Arc<Song>) -> 
 /// The event loop, or one line saying there is no display to open it on.
 fn open_event_loop() -> Result<EventLoop<()>, String> {
     let set = |name: &str| std::env::var_os(name).is_some_and(|v| !v.is_empty());
+    // Windows always has its desktop.
+    #[cfg(unix)]
     if !set("DISPLAY") && !set("WAYLAND_DISPLAY") {
         return Err("no display found (DISPLAY and WAYLAND_DISPLAY are unset); render frames headless with `raytro render`".into());
     }
