@@ -8,6 +8,7 @@
 mod breakdown;
 mod elf;
 mod pack;
+mod windows;
 
 #[path = "../../packer/stub/src/calls.rs"]
 mod calls;
@@ -23,11 +24,12 @@ use std::process::{Command, ExitCode};
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
-const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test | cargo xtask lint
+const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | cargo xtask test | cargo xtask lint | cargo xtask windows
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
   test             dist, then cargo test --release --workspace; fails if either does
-  lint             clippy, warnings as errors, on the workspace, intro64k and the stub";
+  lint             clippy, warnings as errors, on the workspace, intro64k and the stub
+  windows          cross-build the player for Windows: target/x86_64-pc-windows-gnu/release/raytro.exe";
 
 fn main() -> ExitCode {
     let args: Vec<OsString> = std::env::args_os().skip(1).collect();
@@ -41,6 +43,7 @@ fn main() -> ExitCode {
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
+        Some("windows") if args.len() == 1 => windows::build(&root()).map(|_| ()),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
