@@ -7,3 +7,5 @@ pub mod frames;
 pub mod launch;
 #[allow(dead_code)]
 pub mod x11;
+#[allow(dead_code)]
+pub mod wine;
