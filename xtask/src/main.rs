@@ -44,6 +44,7 @@ fn main() -> ExitCode {
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
         Some("windows") if args.len() == 1 => windows::build(&root()).map(|_| ()),
+        Some("windows") => Err(format!("windows takes no arguments\n{USAGE}")),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
             Ok(())
