@@ -9,6 +9,8 @@
 pub mod audio;
 pub mod bench;
 pub mod cli;
+#[cfg(windows)]
+pub mod console;
 pub mod headless;
 pub mod intro;
 pub mod player;

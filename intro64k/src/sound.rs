@@ -10,7 +10,7 @@ use crate::sys;
 use core::ffi::c_void;
 use core::mem::MaybeUninit;
 use core::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering::*};
-use raytro_pcm::alsa::Pcm;
+use raytro_pcm::Pcm;
 use raytro_pcm::clock::{SoundState, State};
 use raytro_pcm::writer::{self, Feed, Next, CHUNK, LATENCY_US};
 use raytro_synth::{to_i16, Song, Synth, RATE};

@@ -6,9 +6,33 @@
 //! the first [`Device`] of the sound writer.
 
 use crate::writer::Device;
-use crate::Error;
 use core::ffi::{c_char, c_int, c_long, c_uint, c_ulong, c_void, CStr};
 use core::ptr::null_mut;
+
+/// Why there is no sound.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Error {
+    /// `libasound.so.2` (or one of its functions) cannot be loaded.
+    NoLibrary,
+    /// The default device cannot be opened: the device's reason.
+    NoDevice(&'static CStr),
+    /// The device refuses 16-bit stereo at the rate asked: its reason.
+    Refused(&'static CStr),
+    /// Writing failed and could not be recovered: the device's reason.
+    Write(&'static CStr),
+}
+
+impl Error {
+    /// What went wrong, in words, and the device's reason (empty if none).
+    pub fn parts(&self) -> (&'static str, &'static [u8]) {
+        match self {
+            Error::NoLibrary => ("cannot load libasound.so.2, the ALSA library", b""),
+            Error::NoDevice(r) => ("cannot open the sound device `default`", r.to_bytes()),
+            Error::Refused(r) => ("the sound device refuses 16-bit stereo", r.to_bytes()),
+            Error::Write(r) => ("the sound device failed", r.to_bytes()),
+        }
+    }
+}
 
 #[link(name = "c")]
 unsafe extern "C" {

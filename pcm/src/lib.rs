@@ -1,42 +1,26 @@
 //! Sound out, and the picture clock that follows it: both builds (the
 //! player and the 64 KiB build) play the soundtrack and time the picture
 //! with this crate. [`writer`] is the loop that writes the soundtrack to a
-//! device and measures what it has played; [`alsa`] is the device on Linux
-//! (ALSA's `libasound.so.2`, opened at run time); [`clock`] is the picture
+//! device and measures what it has played; the device is ALSA's
+//! `libasound.so.2`, opened at run time, on Linux (`alsa`) and waveOut on
+//! Windows (`waveout`); [`clock`] is the picture
 //! clock that follows the measures, and the sound's state the picture reads.
 //! `no_std` without an allocator.
 #![no_std]
 
+#[cfg(unix)]
 pub mod alsa;
 pub mod clock;
+#[cfg(windows)]
+pub mod waveout;
 pub mod writer;
 
-use core::ffi::CStr;
-
-/// Why there is no sound.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Error {
-    /// `libasound.so.2` (or one of its functions) cannot be loaded.
-    NoLibrary,
-    /// The default device cannot be opened: the device's reason.
-    NoDevice(&'static CStr),
-    /// The device refuses 16-bit stereo at the rate asked: its reason.
-    Refused(&'static CStr),
-    /// Writing failed and could not be recovered: the device's reason.
-    Write(&'static CStr),
-}
+#[cfg(unix)]
+pub use alsa::{Error, Pcm};
+#[cfg(windows)]
+pub use waveout::{Error, Pcm};
 
 impl Error {
-    /// What went wrong, in words, and the device's reason (empty if none).
-    pub fn parts(&self) -> (&'static str, &'static [u8]) {
-        match self {
-            Error::NoLibrary => ("cannot load libasound.so.2, the ALSA library", b""),
-            Error::NoDevice(r) => ("cannot open the sound device `default`", r.to_bytes()),
-            Error::Refused(r) => ("the sound device refuses 16-bit stereo", r.to_bytes()),
-            Error::Write(r) => ("the sound device failed", r.to_bytes()),
-        }
-    }
-
     /// The one line both builds say when there is no sound, in parts:
     /// `no sound: WHAT (REASON); playing silent`, without the parentheses
     /// when there is no reason.
@@ -47,7 +31,7 @@ impl Error {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, unix))]
 mod tests {
     extern crate std;
     use super::*;

@@ -4,7 +4,7 @@
 //! clock ([`crate::clock`]). A device that keeps no queue (a file, a null
 //! sink) takes sound as fast as it comes, so it is held to real time.
 //! What is played, the wall clock and where the measures go are the
-//! caller's ([`Feed`]); the device is any backend ([`crate::alsa::Pcm`]).
+//! caller's ([`Feed`]); the device is any backend ([`crate::Pcm`]).
 
 use crate::Error;
 

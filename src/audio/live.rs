@@ -6,7 +6,7 @@
 
 use super::source::load;
 use super::wav::intro_frames;
-use raytro_pcm::alsa::Pcm;
+use raytro_pcm::Pcm;
 use raytro_pcm::clock::{Follow, SoundState, State};
 use raytro_pcm::writer::{self, Ended, Feed, Next, CHUNK, LATENCY_US};
 use raytro_synth::{to_i16, Song, Synth, RATE};

@@ -12,6 +12,7 @@ mod cycles;
 mod elf;
 mod lzma;
 mod pack;
+mod windows;
 
 #[path = "../../packer/stub/src/calls.rs"]
 mod calls;
@@ -30,12 +31,14 @@ const CHECKED: bool = true;
 /// The size limit of the intro, in bytes.
 const BUDGET: usize = 65_536;
 
-const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | test | lint | cm-search [ELF]
+const USAGE: &str = "usage: cargo xtask dist [--payload ELF] | test | lint | windows | cm-search [ELF]
   dist             build intro64k, pack it into target/dist/raytro-64k, report sizes
   --payload ELF    pack this x86-64 ELF instead of building intro64k (no breakdown)
-  test             dist, then cargo test --release --workspace; fails if either does
+  test             dist, windows (if its target and MinGW are installed), then
+                   cargo test --release --workspace; fails if dist or the tests do
   lint             clippy, warnings as errors, on the workspace, intro64k and the stub;
                    and no module cycle in any crate
+  windows          cross-build the player for Windows: target/x86_64-pc-windows-gnu/release/raytro.exe
   cm-search [ELF]  search the packer's contexts for intro64k (or ELF): slow, prints each round";
 
 fn main() -> ExitCode {
@@ -50,6 +53,8 @@ fn main() -> ExitCode {
         Some("test") => Err(format!("test takes no arguments\n{USAGE}")),
         Some("lint") if args.len() == 1 => lint(),
         Some("lint") => Err(format!("lint takes no arguments\n{USAGE}")),
+        Some("windows") if args.len() == 1 => windows::build(&root()).map(|_| ()),
+        Some("windows") => Err(format!("windows takes no arguments\n{USAGE}")),
         Some("cm-search") => cm_search(&args[1..]),
         Some("help" | "--help" | "-h") => {
             println!("{USAGE}");
@@ -232,6 +237,11 @@ fn test() -> Result<(), String> {
     let built = dist(None);
     if let Err(e) = &built {
         eprintln!("xtask: {e}");
+    }
+    // raytro.exe for the Windows tests, where its target and linker are
+    // installed; without them those tests skip (or fail, in CI).
+    if let Err(e) = windows::build(&root()) {
+        eprintln!("xtask: no raytro.exe for the Windows tests: {e}");
     }
     let status = cargo()
         .current_dir(root())
