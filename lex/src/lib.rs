@@ -38,30 +38,41 @@ pub fn decimal(s: &str) -> Option<f32> {
         return None;
     }
     if i < b.len() && (b[i] == b'e' || b[i] == b'E') {
-        i += 1;
-        let sign = match b.get(i) {
-            Some(b'-') => -1,
-            Some(b'+') => 1,
-            _ => 0,
-        };
-        i += (sign != 0) as usize;
-        let start = i;
-        let mut e = 0i32;
-        while i < b.len() && b[i].is_ascii_digit() {
-            e = (e * 10 + (b[i] - b'0') as i32).min(10_000);
-            i += 1;
-        }
-        if i == start {
-            return None;
-        }
-        exponent += if sign < 0 { -e } else { e };
+        let (e, end) = exponent_at(b, i + 1)?;
+        exponent += e;
+        i = end;
     }
     if i != b.len() {
         return None;
     }
-    // Powers of ten up to 1e22 are exact in f64.
-    let mut v = mantissa as f64;
-    let mut e = exponent;
+    let v = scale(mantissa as f64, exponent);
+    let v = if negative { -v } else { v } as f32;
+    v.is_finite().then_some(v)
+}
+
+/// The exponent's digits from byte `i` on (after the `e`): its value,
+/// capped, and where it ends; `None` when it has no digits.
+fn exponent_at(b: &[u8], mut i: usize) -> Option<(i32, usize)> {
+    let sign = match b.get(i) {
+        Some(b'-') => -1,
+        Some(b'+') => 1,
+        _ => 0,
+    };
+    i += (sign != 0) as usize;
+    let start = i;
+    let mut e = 0i32;
+    while i < b.len() && b[i].is_ascii_digit() {
+        e = (e * 10 + (b[i] - b'0') as i32).min(10_000);
+        i += 1;
+    }
+    if i == start {
+        return None;
+    }
+    Some((if sign < 0 { -e } else { e }, i))
+}
+
+/// `v` × 10^`e`, in steps of powers of ten up to 1e22 (exact in f64).
+fn scale(mut v: f64, mut e: i32) -> f64 {
     while e > 0 {
         let step = e.min(22);
         v *= POW10[step as usize];
@@ -72,8 +83,7 @@ pub fn decimal(s: &str) -> Option<f32> {
         v /= POW10[step as usize];
         e += step;
     }
-    let v = if negative { -v } else { v } as f32;
-    v.is_finite().then_some(v)
+    v
 }
 
 const POW10: [f64; 23] = {

@@ -5,7 +5,7 @@
 //! (no FMA, the `libm` crate for exp2) so the output is the same on every machine.
 
 use crate::RATE;
-use crate::song::{Filter, Patch, Wave};
+use crate::model::{Filter, Patch, Wave};
 
 const DT: f32 = 1.0 / RATE as f32;
 
@@ -272,6 +272,42 @@ impl Voice {
         }
     }
 
+    /// The next frame of the oscillators and noise, through the filter.
+    #[inline]
+    fn source(&mut self, p: &Patch, d: &Derived) -> f32 {
+        let dt = (self.dt * self.bend).min(0.45);
+        let mut x = oscillator(p.wave, self.phase, dt, p.width, &mut self.seed);
+        self.phase += dt;
+        if self.phase >= 1.0 {
+            self.phase -= 1.0;
+        }
+        if p.wave2 != Wave::Off {
+            let dt2 = (self.dt2 * self.bend).min(0.45);
+            x += p.level2 * oscillator(p.wave2, self.phase2, dt2, p.width, &mut self.seed);
+            self.phase2 += dt2;
+            if self.phase2 >= 1.0 {
+                self.phase2 -= 1.0;
+            }
+        }
+        if p.noise > 0.0 {
+            x += p.noise * noise(&mut self.seed);
+        }
+
+        if p.filter != Filter::Off {
+            let v3 = x - self.ic2;
+            let v1 = self.a1 * self.ic1 + self.a2 * v3;
+            let v2 = self.ic2 + self.a2 * self.ic1 + self.a3 * v3;
+            self.ic1 = v1 + v1 - self.ic1;
+            self.ic2 = v2 + v2 - self.ic2;
+            x = match p.filter {
+                Filter::Low => v2,
+                Filter::Band => v1,
+                _ => x - d.k * v1 - v2,
+            };
+        }
+        x
+    }
+
     /// Adds `dry.len()` frames of this voice to the dry bus and the two send buses.
     pub fn run(
         &mut self,
@@ -301,36 +337,7 @@ impl Voice {
             }
             self.t = self.t.saturating_add(1);
 
-            let dt = (self.dt * self.bend).min(0.45);
-            let mut x = oscillator(p.wave, self.phase, dt, p.width, &mut self.seed);
-            self.phase += dt;
-            if self.phase >= 1.0 {
-                self.phase -= 1.0;
-            }
-            if p.wave2 != Wave::Off {
-                let dt2 = (self.dt2 * self.bend).min(0.45);
-                x += p.level2 * oscillator(p.wave2, self.phase2, dt2, p.width, &mut self.seed);
-                self.phase2 += dt2;
-                if self.phase2 >= 1.0 {
-                    self.phase2 -= 1.0;
-                }
-            }
-            if p.noise > 0.0 {
-                x += p.noise * noise(&mut self.seed);
-            }
-
-            if p.filter != Filter::Off {
-                let v3 = x - self.ic2;
-                let v1 = self.a1 * self.ic1 + self.a2 * v3;
-                let v2 = self.ic2 + self.a2 * self.ic1 + self.a3 * v3;
-                self.ic1 = v1 + v1 - self.ic1;
-                self.ic2 = v2 + v2 - self.ic2;
-                x = match p.filter {
-                    Filter::Low => v2,
-                    Filter::Band => v1,
-                    _ => x - d.k * v1 - v2,
-                };
-            }
+            let x = self.source(p, d);
 
             let y = x * level * gain;
             dry[i][0] += y * d.left;

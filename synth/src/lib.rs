@@ -11,19 +11,22 @@
 #![no_std]
 
 mod dsp;
-mod song;
+mod model;
+mod parse;
+mod props;
+mod sequence;
 
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
-pub use song::{
+pub use model::{
     Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
     Patch, STEPS_PER_BAR, Song, Wave,
 };
 /// A song's tables, public so that a build script can write a parsed song as
 /// a Rust `static` (the 64k build carries no parser and no text).
 #[doc(hidden)]
-pub use song::{Pattern, Placement, Track};
+pub use model::{Pattern, Placement, Track};
 
 /// Frames per second. 48 kHz is the native rate of PipeWire and of most sound
 /// hardware (the device need not resample), and at 120 bpm a sixteenth note
@@ -143,11 +146,11 @@ impl<'a> Synth<'a> {
                 let voice = &mut self.voices[track * MAX_LANES + lane];
                 let (code, transpose) = song.code(track, lane, step);
                 match code {
-                    song::REST => voice.release(derived),
-                    song::HOLD => {}
-                    song::SOFT => voice.trigger(patch, patch.key as i32 + transpose as i32, 0.5),
-                    song::ACCENT => voice.trigger(patch, patch.key as i32 + transpose as i32, 1.0),
-                    _ => voice.trigger(patch, (code - song::NOTE) as i32 + transpose as i32, 1.0),
+                    model::REST => voice.release(derived),
+                    model::HOLD => {}
+                    model::SOFT => voice.trigger(patch, patch.key as i32 + transpose as i32, 0.5),
+                    model::ACCENT => voice.trigger(patch, patch.key as i32 + transpose as i32, 1.0),
+                    _ => voice.trigger(patch, (code - model::NOTE) as i32 + transpose as i32, 1.0),
                 }
             }
         }
