@@ -46,8 +46,7 @@ pub fn describe(path: &str, src: &str, e: &Error) -> String {
 
 /// Reads and parses a song file; the error is one line.
 pub fn load(path: &Path) -> Result<Arc<Song>, String> {
-    let src = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the song: {e}", path.display()))?;
-    Song::parse(&src).map(Arc::new).map_err(|e| describe(&path.display().to_string(), &src, &e))
+    raytro_synth::load(path).map(Arc::new)
 }
 
 /// The song of `--song FILE`, or the built-in one.

@@ -7,33 +7,21 @@
 //! shots. Seeded and bounded: the same cases on every run, in a few seconds.
 //! The inputs that failed once are replayed from `tests/timeline-corpus/`.
 
+// Each fuzz test uses a different part of the helpers.
+#[allow(dead_code)]
+#[path = "support/fuzz.rs"]
+mod fuzz;
+
+use fuzz::{config, failure, located, mutate, mutation, temp};
 use proptest::prelude::*;
-use proptest::test_runner::{Config, RngSeed};
 use raytro::intro::{load, Watched};
 use raytro::scene_json::scene_at;
 use raytro_engine::scene::{Scene, Shape, Texture};
 use raytro_engine::timeline::{Moment, Timeline};
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, SystemTime};
-
-/// Cases per property test: enough to find what the corpus holds, few
-/// enough for `cargo test`.
-const CASES: u32 = 256;
-
-/// `RAYTRO_FUZZ_CASES=N` runs more cases; with `RAYTRO_FUZZ_COLLECT=DIR` the
-/// failing inputs are written to DIR instead of failing the test (to grow the corpus).
-fn config(seed: u64) -> Config {
-    let cases = std::env::var("RAYTRO_FUZZ_CASES").ok().and_then(|n| n.parse().ok()).unwrap_or(CASES);
-    Config { cases, rng_seed: RngSeed::Fixed(seed), failure_persistence: None, max_shrink_iters: 2000, ..Config::default() }
-}
-
-fn temp(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("raytro-fuzz-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
-}
 
 fn finite(s: &Scene) -> Result<(), String> {
     let v = |name: &str, v: raytro_engine::glam::Vec3| if v.is_finite() { Ok(()) } else { Err(format!("{name} = {v}")) };
@@ -136,16 +124,6 @@ fn probe_times(t: &Timeline) -> Vec<f32> {
     times
 }
 
-/// A failure: collected into `RAYTRO_FUZZ_COLLECT` when it is set, else failed.
-fn failure(kind: &str, src: &[u8], message: String) -> Result<(), TestCaseError> {
-    let Ok(dir) = std::env::var("RAYTRO_FUZZ_COLLECT") else { return Err(TestCaseError::fail(message)) };
-    std::fs::create_dir_all(&dir).unwrap();
-    let hash = src.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
-    std::fs::write(Path::new(&dir).join(format!("{kind}-{hash:016x}.timeline")), src).unwrap();
-    std::fs::write(Path::new(&dir).join(format!("{kind}-{hash:016x}.txt")), message).unwrap();
-    Ok(())
-}
-
 /// Parses `src` from a file; the outcome must be one located error or a
 /// finite scene at every probe time.
 fn check_file(name: &str, src: &[u8], level: f32) -> Result<(), String> {
@@ -178,22 +156,6 @@ fn check_outcome(path: &Path, result: Result<Timeline, String>, level: f32) -> R
         {
             return Err(format!("t = {t}: null at {at}"));
         }
-    }
-    Ok(())
-}
-
-/// One line, `PATH:LINE:COLUMN: reason`.
-fn located(path: &Path, e: &str) -> Result<(), String> {
-    let prefix = format!("{}:", path.display());
-    let rest = e.strip_prefix(&prefix).ok_or_else(|| format!("error without the file: {e}"))?;
-    let mut parts = rest.splitn(3, ':');
-    let (line, column) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    let reason = parts.next().unwrap_or("");
-    if line.parse::<u32>().is_err() || column.parse::<u32>().is_err() || !reason.starts_with(' ') || reason.trim().is_empty() {
-        return Err(format!("error without line and column: {e}"));
-    }
-    if e.contains('\n') {
-        return Err(format!("error of more than one line: {e}"));
     }
     Ok(())
 }
@@ -359,7 +321,7 @@ fn generated_timelines_give_finite_scenes_or_located_errors() {
             parsed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         }
         match check_file("generated.timeline", src.as_bytes(), level) {
-            Err(e) => failure("generated", src.as_bytes(), format!("{e}\n--- source ---\n{src}")),
+            Err(e) => failure("generated", "timeline", src.as_bytes(), format!("{e}\n--- source ---\n{src}")),
             Ok(()) => Ok(()),
         }
     });
@@ -371,57 +333,16 @@ fn generated_timelines_give_finite_scenes_or_located_errors() {
     assert!(parsed * 10 >= cases, "only {parsed} of {cases} generated timelines parse");
 }
 
-/// Byte mutations of the built-in intro: flipped bits, interesting bytes and
-/// words, deletions and duplications.
-fn mutation() -> impl Strategy<Value = Vec<(u8, usize, usize, u8)>> {
-    prop::collection::vec((0u8..6, any::<usize>(), any::<usize>(), any::<u8>()), 1..6)
-}
-
 const WORDS: &[&[u8]] = &[b" 3e38", b" -3e38", b" 0", b" -1", b" 1e-45", b"\xe9", b"\xff", b"\xc3", b"\"", b"#", b"\n", b" at 1e30", b" ease spline", b"\t", b"\0"];
-
-fn mutate(src: &[u8], ops: &[(u8, usize, usize, u8)]) -> Vec<u8> {
-    let mut out = src.to_vec();
-    for &(op, a, b, byte) in ops {
-        if out.is_empty() {
-            break;
-        }
-        let i = a % out.len();
-        match op {
-            0 => out[i] ^= 1 << (byte % 8),
-            1 => out[i] = byte,
-            2 => {
-                let w = WORDS[b % WORDS.len()];
-                out.splice(i..i, w.iter().copied());
-            }
-            3 => {
-                let end = (i + b % 64).min(out.len());
-                out.drain(i..end);
-            }
-            4 => {
-                let end = (i + b % 256).min(out.len());
-                let copy = out[i..end].to_vec();
-                out.splice(end..end, copy);
-            }
-            _ => {
-                // A digit made huge: insert an exponent after it.
-                if let Some(d) = out[i..].iter().position(u8::is_ascii_digit) {
-                    let at = i + d + 1;
-                    out.splice(at..at, b"e38".iter().copied());
-                }
-            }
-        }
-    }
-    out
-}
 
 proptest! {
     #![proptest_config(config(0x6d75_7461_7465))]
 
     #[test]
     fn mutated_intros_give_finite_scenes_or_located_errors(ops in mutation()) {
-        let src = mutate(raytro::intro::BUILTIN.as_bytes(), &ops);
+        let src = mutate(raytro::intro::BUILTIN.as_bytes(), &ops, WORDS);
         if let Err(e) = check_file("mutated.timeline", &src, 0.75) {
-            failure("mutated", &src, format!("{e}\nmutations: {ops:?}"))?;
+            failure("mutated", "timeline", &src, format!("{e}\nmutations: {ops:?}"))?;
         }
     }
 }

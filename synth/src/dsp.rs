@@ -56,7 +56,8 @@ impl Envelope {
     #[inline]
     pub fn released(&self, at_release: f32, since: f32) -> f32 {
         let x = since * self.inv_release;
-        if x >= 1.0 {
+        // A release of 0 s is an infinite `inv_release`: 0 · ∞ is NaN, and over.
+        if x >= 1.0 || x.is_nan() {
             0.0
         } else {
             at_release * (1.0 - x) * (1.0 - x)
@@ -375,6 +376,8 @@ pub(crate) struct Fx {
     /// The DC blocker's last input and output per channel.
     dc_in: [f32; 2],
     dc_out: [f32; 2],
+    /// The largest magnitude before the limiter so far (NaN once one was NaN).
+    pub peak: f32,
 }
 
 /// Effect settings of a song, derived once.
@@ -445,7 +448,11 @@ impl Fx {
             let y = flush(mix[c] - self.dc_in[c] + DC_POLE * self.dc_out[c]);
             self.dc_in[c] = mix[c];
             self.dc_out[c] = y;
-            out[c] = limit(y * s.master);
+            let y = y * s.master;
+            if y.abs() > self.peak || y.is_nan() {
+                self.peak = y.abs();
+            }
+            out[c] = limit(y);
         }
         out
     }

@@ -10,7 +10,12 @@
 
 #![no_std]
 
+#[cfg(feature = "std")]
+extern crate std;
+
 mod dsp;
+#[cfg(feature = "std")]
+mod load;
 mod model;
 mod parse;
 mod props;
@@ -19,6 +24,9 @@ mod sequence;
 use core::mem::MaybeUninit;
 use core::ptr::addr_of_mut;
 
+#[cfg(feature = "std")]
+pub use load::load;
+pub use parse::{MAX_SECONDS, MAX_SOURCE_BYTES};
 pub use model::{
     Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
     Patch, STEPS_PER_BAR, Song, Wave,
@@ -133,6 +141,12 @@ impl<'a> Synth<'a> {
             self.frame += n as u64;
             done += n;
         }
+    }
+
+    /// The largest magnitude the mix reached before the limiter so far (NaN
+    /// if it was ever NaN): the limiter hides a runaway, this shows it.
+    pub fn peak(&self) -> f32 {
+        self.fx.peak
     }
 
     /// Starts or releases the notes of step `self.step`, then schedules the next one.

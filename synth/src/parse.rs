@@ -6,6 +6,7 @@ use crate::model::{
     ACCENT, Error, HOLD, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
     MAX_LANES, NOTE, Patch, Pattern, Placement, REST, SOFT, STEPS_PER_BAR, Song, Track,
 };
+use crate::RATE;
 use crate::props::{self, FILTERS, Lead, WAVES};
 use raytro_lex::{decimal, line_column};
 
@@ -49,11 +50,41 @@ const HEADER_PROPS: &Props = &[
     ("pulse", 1),
 ];
 
+/// Longest song text, in bytes: far more than a song of the format's
+/// limits needs, little enough to read at once.
+pub const MAX_SOURCE_BYTES: usize = 1 << 18;
+/// Longest music, in seconds: a song's length and so its render are bounded
+/// (the `tail` comes on top, 30 s at most).
+pub const MAX_SECONDS: u32 = 600;
+
+const TOO_LONG: &str = "the song is longer than 256 KiB (262144 bytes)";
+
 impl Song {
     /// Parses a song text (`docs/song.md`).
     pub fn parse(text: &str) -> Result<Song, Error> {
+        if text.len() > MAX_SOURCE_BYTES {
+            return Err(error_in(text.as_bytes(), MAX_SOURCE_BYTES, TOO_LONG));
+        }
         parse(text)
     }
+
+    /// Parses a song file's bytes: too long a file or invalid UTF-8 is an
+    /// error at its line and column too.
+    pub fn parse_bytes(src: &[u8]) -> Result<Song, Error> {
+        if src.len() > MAX_SOURCE_BYTES {
+            return Err(error_in(src, MAX_SOURCE_BYTES, TOO_LONG));
+        }
+        match core::str::from_utf8(src) {
+            Ok(text) => parse(text),
+            Err(e) => Err(error_in(src, e.valid_up_to(), "invalid UTF-8: a song is UTF-8 text")),
+        }
+    }
+}
+
+/// An error about nothing in particular at byte `at` of `src`, which need not be UTF-8.
+fn error_in(src: &[u8], at: usize, message: &'static str) -> Error {
+    let (line, column) = line_column(src, at);
+    Error { line, column, message, start: at as u32, len: 0 }
 }
 
 fn parse(src: &str) -> Result<Song, Error> {
@@ -119,8 +150,7 @@ fn find(names: &[&str], name: &str) -> Option<usize> {
 impl<'a> Parser<'a> {
     fn error_at(&self, start: usize, message: &'static str, len: usize) -> Error {
         let start = start.min(self.src.len());
-        let (line, column) = line_column(self.src.as_bytes(), start);
-        Error { line, column, message, start: start as u32, len: len as u32 }
+        Error { len: len as u32, ..error_in(self.src.as_bytes(), start, message) }
     }
 
     fn error(&self, w: &Word, message: &'static str) -> Error {
@@ -473,7 +503,7 @@ impl<'a> Parser<'a> {
     /// Appends placement `p` (written as `w`) to the current track.
     fn place(&mut self, w: &Word, p: Placement) -> Result<(), Error> {
         let s = &mut self.song;
-        let track = &mut s.tracks[s.n_tracks as usize - 1];
+        let track = s.tracks[s.n_tracks as usize - 1];
         if track.count > 0 {
             let prev = s.placements[(track.first + track.count - 1) as usize];
             if p.step < prev.step + s.patterns[prev.pattern as usize].len as u32 {
@@ -484,9 +514,12 @@ impl<'a> Parser<'a> {
             return Err(self.error(w, "too many placed patterns (512 at most)"));
         }
         let end = p.step + s.patterns[p.pattern as usize].len as u32;
+        if s.step_frame(end) > MAX_SECONDS as u64 * RATE as u64 {
+            return Err(self.error(w, "the song is longer than 10 minutes"));
+        }
         s.placements[s.n_placements as usize] = p;
         s.n_placements += 1;
-        track.count += 1;
+        s.tracks[s.n_tracks as usize - 1].count += 1;
         s.end_step = s.end_step.max(end);
         Ok(())
     }
