@@ -56,7 +56,7 @@ fn song(dir: &str) {
     }
     rust.push_str(rest);
     let mut out = String::new();
-    writeln!(out, "{{ use raytro_synth::{{Filter, Patch, Pattern, Placement, Song, Track, Wave}}; {rust} }}").unwrap();
+    writeln!(out, "{{ use raytro_synth::{{Filter, Patch, Pattern, Placement, Ramp, Song, Track, Wave}}; {rust} }}").unwrap();
     let out_dir = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     std::fs::write(format!("{out_dir}/song.rs"), out).expect("OUT_DIR is writable");
 }

@@ -28,13 +28,13 @@ use core::ptr::addr_of_mut;
 pub use load::load;
 pub use parse::{MAX_SECONDS, MAX_SOURCE_BYTES};
 pub use model::{
-    Error, Filter, MAX_LANES, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
+    Error, Filter, MAX_LANES, MAX_RAMPS, MAX_UNISON, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
     Patch, STEPS_PER_BAR, Song, Wave,
 };
 /// A song's tables, public so that a build script can write a parsed song as
 /// a Rust `static` (the 64k build carries no parser and no text).
 #[doc(hidden)]
-pub use model::{Pattern, Placement, Track};
+pub use model::{Pattern, Placement, Ramp, Track};
 
 /// Frames per second. 48 kHz is the native rate of PipeWire and of most sound
 /// hardware (the device need not resample), and at 120 bpm a sixteenth note
@@ -46,7 +46,7 @@ const VOICES: usize = MAX_TRACKS * MAX_LANES;
 /// Frames mixed per inner block.
 const BLOCK: usize = 256;
 
-/// The streaming renderer. Its state is fixed-size (about 330 KB, mostly the
+/// The streaming renderer. Its state is fixed-size (about 420 KB, mostly the
 /// delay and reverb lines): build it in place with [`Synth::init`] (into a
 /// `Box<MaybeUninit<Synth>>` or a static) where a thread's stack is small.
 pub struct Synth<'a> {
@@ -62,8 +62,10 @@ pub struct Synth<'a> {
     settings: dsp::FxSettings,
     fx: dsp::Fx,
     dry: [[f32; 2]; BLOCK],
-    delay_bus: [f32; BLOCK],
+    delay_bus: [[f32; 2]; BLOCK],
     reverb_bus: [f32; BLOCK],
+    /// Each track's loudest envelope over the block: what later tracks duck under.
+    envelopes: [[f32; BLOCK]; MAX_TRACKS],
 }
 
 impl<'a> Synth<'a> {
@@ -112,31 +114,11 @@ impl<'a> Synth<'a> {
             while self.frame == self.step_frame {
                 self.start_step();
             }
-            let n = (out.len() - done)
-                .min(BLOCK)
-                .min((self.step_frame - self.frame) as usize);
-            self.dry[..n].fill([0.0; 2]);
-            self.delay_bus[..n].fill(0.0);
-            self.reverb_bus[..n].fill(0.0);
-            for (i, v) in self.voices.iter_mut().enumerate() {
-                if v.active {
-                    let patch = song.tracks[i / MAX_LANES].patch as usize;
-                    v.run(
-                        &song.patches[patch],
-                        &self.derived[patch],
-                        &mut self.dry[..n],
-                        &mut self.delay_bus[..n],
-                        &mut self.reverb_bus[..n],
-                    );
-                }
-            }
+            let n = (out.len() - done).min(BLOCK).min((self.step_frame - self.frame) as usize);
+            self.voices_block(n);
             for i in 0..n {
-                out[done + i] = self.fx.frame(
-                    &settings,
-                    self.dry[i],
-                    self.delay_bus[i],
-                    self.reverb_bus[i],
-                );
+                let fade = song.fade(self.frame + i as u64);
+                out[done + i] = self.fx.frame(&settings, self.dry[i], self.delay_bus[i], self.reverb_bus[i], fade);
             }
             self.frame += n as u64;
             done += n;
@@ -147,6 +129,39 @@ impl<'a> Synth<'a> {
     /// if it was ever NaN): the limiter hides a runaway, this shows it.
     pub fn peak(&self) -> f32 {
         self.fx.peak
+    }
+
+    /// Mixes the next `n` frames of every voice into the buses, track by
+    /// track, so that a track ducks under an earlier one's envelope.
+    fn voices_block(&mut self, n: usize) {
+        let song = self.song;
+        self.dry[..n].fill([0.0; 2]);
+        self.delay_bus[..n].fill([0.0; 2]);
+        self.reverb_bus[..n].fill(0.0);
+        for track in 0..song.n_tracks as usize {
+            let t = &song.tracks[track];
+            let (earlier, rest) = self.envelopes.split_at_mut(track);
+            let envelope = &mut rest[0][..n];
+            envelope.fill(0.0);
+            let patch = t.patch as usize;
+            let play = dsp::Play {
+                patch: &song.patches[patch],
+                derived: &self.derived[patch],
+                ramps: &song.ramps[t.first_ramp as usize..][..t.n_ramps as usize],
+                duck: t.duck.map(|d| (&earlier[d as usize][..n], t.duck_depth)),
+            };
+            let mut buses = dsp::Buses {
+                dry: &mut self.dry[..n],
+                delay: &mut self.delay_bus[..n],
+                reverb: &mut self.reverb_bus[..n],
+                envelope,
+            };
+            for v in &mut self.voices[track * MAX_LANES..][..MAX_LANES] {
+                if v.active {
+                    v.run(&play, &mut buses);
+                }
+            }
+        }
     }
 
     /// Starts or releases the notes of step `self.step`, then schedules the next one.
@@ -162,9 +177,9 @@ impl<'a> Synth<'a> {
                 match code {
                     model::REST => voice.release(derived),
                     model::HOLD => {}
-                    model::SOFT => voice.trigger(patch, patch.key as i32 + transpose as i32, 0.5),
-                    model::ACCENT => voice.trigger(patch, patch.key as i32 + transpose as i32, 1.0),
-                    _ => voice.trigger(patch, (code - model::NOTE) as i32 + transpose as i32, 1.0),
+                    model::SOFT => voice.trigger(patch, patch.key as i32 + transpose as i32, 0.5, self.frame),
+                    model::ACCENT => voice.trigger(patch, patch.key as i32 + transpose as i32, 1.0, self.frame),
+                    _ => voice.trigger(patch, (code - model::NOTE) as i32 + transpose as i32, 1.0, self.frame),
                 }
             }
         }

@@ -18,6 +18,10 @@ pub const MAX_TRACKS: usize = 12;
 pub const MAX_LANES: usize = 4;
 /// Patterns placed on tracks, all tracks together.
 pub const MAX_PLACEMENTS: usize = 512;
+/// Ramps (automation) per song, all tracks together.
+pub const MAX_RAMPS: usize = 64;
+/// Unison copies of a patch's first oscillator.
+pub const MAX_UNISON: usize = 4;
 /// Steps per bar: sixteenth notes in 4/4.
 pub const STEPS_PER_BAR: u32 = 16;
 
@@ -95,6 +99,13 @@ pub struct Patch {
     pub vibrato_rate: f32,
     /// The MIDI note `x` and `X` steps play.
     pub key: u8,
+    /// Soft-clip drive after the filter: 0 is none.
+    pub drive: f32,
+    /// Copies of the first oscillator, their spread in pitch (semitones
+    /// from the lowest to the highest) and across the stereo image (0 to 1).
+    pub unison: u8,
+    pub detune: f32,
+    pub spread: f32,
 }
 
 impl Patch {
@@ -123,6 +134,10 @@ impl Patch {
         vibrato: 0.0,
         vibrato_rate: 5.0,
         key: 69,
+        drive: 0.0,
+        unison: 1,
+        detune: 0.0,
+        spread: 0.0,
     };
 }
 
@@ -150,6 +165,32 @@ pub struct Track {
     /// Its placements: `placements[first..first + count]`, in time order.
     pub first: u16,
     pub count: u16,
+    /// The earlier track whose envelope this one ducks under, and how deep (0 to 1).
+    pub duck: Option<u8>,
+    pub duck_depth: f32,
+    /// Its ramps: `ramps[first_ramp..first_ramp + n_ramps]`.
+    pub first_ramp: u8,
+    pub n_ramps: u8,
+}
+
+/// The parameters a ramp moves (`Ramp::param`).
+pub(crate) const RAMP_CUTOFF: u8 = 0;
+pub(crate) const RAMP_GAIN: u8 = 1;
+pub(crate) const RAMP_DELAY: u8 = 2;
+pub(crate) const RAMP_REVERB: u8 = 3;
+pub(crate) const RAMP_DRIVE: u8 = 4;
+
+/// A track's parameter moving from `from` at frame `start` to its end value
+/// at frame `end`, then held there: linearly by `span`, or for the cutoff
+/// by `span` octaves.
+#[derive(Clone, Copy, Debug, Default)]
+#[doc(hidden)]
+pub struct Ramp {
+    pub param: u8,
+    pub start: u32,
+    pub end: u32,
+    pub from: f32,
+    pub span: f32,
 }
 
 #[derive(Clone, Copy, Debug, Default)]
@@ -178,11 +219,17 @@ pub struct Song {
     pub pulse_track: Option<u8>,
     /// First step after the last pattern of any track.
     pub end_step: u32,
+    /// The master fades out from frame `fade_start` to silence at
+    /// `fade_end` (both 0: no fade).
+    pub fade_start: u32,
+    pub fade_end: u32,
     pub patches: [Patch; MAX_PATCHES],
     pub patterns: [Pattern; MAX_PATTERNS],
     pub steps: [u8; MAX_STEPS],
     pub tracks: [Track; MAX_TRACKS],
     pub placements: [Placement; MAX_PLACEMENTS],
+    pub ramps: [Ramp; MAX_RAMPS],
+    pub n_ramps: u8,
     pub n_patches: u8,
     pub n_patterns: u8,
     pub n_steps: u16,
@@ -204,6 +251,17 @@ impl Song {
     /// Tempo in beats (quarter notes) per minute.
     pub fn bpm(&self) -> f32 {
         self.bpm
+    }
+
+    /// The master's fade at `frame`: 1, then falling as a square to 0.
+    #[inline]
+    pub(crate) fn fade(&self, frame: u64) -> f32 {
+        if frame < self.fade_start as u64 || self.fade_end == 0 {
+            return 1.0;
+        }
+        let x = 1.0 - (frame - self.fade_start as u64) as f32 / (self.fade_end - self.fade_start).max(1) as f32;
+        let x = x.max(0.0);
+        x * x
     }
 
     /// The first frame of step `step`.

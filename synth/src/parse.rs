@@ -4,7 +4,7 @@
 
 use crate::model::{
     ACCENT, Error, HOLD, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
-    MAX_LANES, NOTE, Patch, Pattern, Placement, REST, SOFT, STEPS_PER_BAR, Song, Track,
+    MAX_LANES, MAX_RAMPS, NOTE, Patch, Pattern, Placement, REST, Ramp, SOFT, STEPS_PER_BAR, Song, Track,
 };
 use crate::RATE;
 use crate::props::{self, FILTERS, Lead, WAVES};
@@ -37,6 +37,8 @@ struct Parser<'a> {
     pattern_names: [&'a str; MAX_PATTERNS],
     track_names: [&'a str; MAX_TRACKS],
     pulse: Option<Word<'a>>,
+    /// The master's fade, in bars (frames once the tempo is known).
+    fade: Option<(f32, f32)>,
 }
 
 type Props = [(&'static str, usize)];
@@ -48,7 +50,13 @@ const HEADER_PROPS: &Props = &[
     ("delay", 3),
     ("reverb", 2),
     ("pulse", 1),
+    ("fade", 2),
 ];
+
+/// The parameters a ramp moves, by name; a ramp's `param` is the index.
+const RAMP_PARAMS: [&str; 5] = ["cutoff", "gain", "delay", "reverb", "drive"];
+/// The ranges of the ramped parameters, as the patch properties clamp them.
+const RAMP_RANGES: [(f32, f32); 5] = [(10.0, 0.45 * RATE as f32), (0.0, 4.0), (0.0, 2.0), (0.0, 2.0), (0.0, 8.0)];
 
 /// Longest song text, in bytes: far more than a song of the format's
 /// limits needs, little enough to read at once.
@@ -87,36 +95,46 @@ fn error_in(src: &[u8], at: usize, message: &'static str) -> Error {
     Error { line, column, message, start: at as u32, len: 0 }
 }
 
+/// A song with the defaults of every setting and nothing in its tables.
+fn blank() -> Song {
+    Song {
+        bpm: 120.0,
+        master: 1.0,
+        tail: 2.0,
+        delay_steps: 3.0,
+        delay_feedback: 0.0,
+        delay_damp: 0.3,
+        reverb_size: 0.5,
+        reverb_damp: 0.5,
+        pulse_track: None,
+        end_step: 0,
+        patches: [Patch::DEFAULT; MAX_PATCHES],
+        patterns: [Pattern::default(); MAX_PATTERNS],
+        steps: [REST; MAX_STEPS],
+        tracks: [Track::default(); MAX_TRACKS],
+        placements: [Placement::default(); MAX_PLACEMENTS],
+        n_patches: 0,
+        n_patterns: 0,
+        n_steps: 0,
+        n_tracks: 0,
+        n_placements: 0,
+        ramps: [Ramp::default(); MAX_RAMPS],
+        n_ramps: 0,
+        fade_start: 0,
+        fade_end: 0,
+    }
+}
+
 fn parse(src: &str) -> Result<Song, Error> {
     let mut p = Parser {
         src,
-        song: Song {
-            bpm: 120.0,
-            master: 1.0,
-            tail: 2.0,
-            delay_steps: 3.0,
-            delay_feedback: 0.0,
-            delay_damp: 0.3,
-            reverb_size: 0.5,
-            reverb_damp: 0.5,
-            pulse_track: None,
-            end_step: 0,
-            patches: [Patch::DEFAULT; MAX_PATCHES],
-            patterns: [Pattern::default(); MAX_PATTERNS],
-            steps: [REST; MAX_STEPS],
-            tracks: [Track::default(); MAX_TRACKS],
-            placements: [Placement::default(); MAX_PLACEMENTS],
-            n_patches: 0,
-            n_patterns: 0,
-            n_steps: 0,
-            n_tracks: 0,
-            n_placements: 0,
-        },
+        song: blank(),
         block: Block::Header,
         patch_names: [""; MAX_PATCHES],
         pattern_names: [""; MAX_PATTERNS],
         track_names: [""; MAX_TRACKS],
         pulse: None,
+        fade: None,
     };
     let mut offset = 0;
     for line in src.split('\n') {
@@ -133,6 +151,9 @@ fn parse(src: &str) -> Result<Song, Error> {
     }
     if p.song.end_step == 0 {
         return Err(p.error_at(src.len(), "the song places no patterns", 0));
+    }
+    if let Some((from, to)) = p.fade {
+        (p.song.fade_start, p.song.fade_end) = (p.bar_frame(from), p.bar_frame(to));
     }
     if let Some(w) = p.pulse {
         match find(&p.track_names[..p.song.n_tracks as usize], w.text) {
@@ -252,6 +273,7 @@ impl<'a> Parser<'a> {
             Block::Header => self.header(words),
             Block::Patch => self.patch_property(words),
             Block::Pattern(_) => self.lane(words),
+            Block::Track if matches!(head.text, "duck" | "ramp") => self.track_property(words),
             Block::Track => self.placement(words),
         }
     }
@@ -322,7 +344,15 @@ impl<'a> Parser<'a> {
         self.no_extra(words, 3)?;
         self.track_names[n] = name;
         let s = &mut self.song;
-        s.tracks[n] = Track { patch: index as u8, first: s.n_placements, count: 0 };
+        s.tracks[n] = Track {
+            patch: index as u8,
+            first: s.n_placements,
+            count: 0,
+            duck: None,
+            duck_depth: 0.0,
+            first_ramp: s.n_ramps,
+            n_ramps: 0,
+        };
         s.n_tracks += 1;
         self.block = Block::Track;
         Ok(())
@@ -363,11 +393,72 @@ impl<'a> Parser<'a> {
                 s.delay_feedback = v[1].clamp(0.0, 0.95);
                 s.delay_damp = v[2].clamp(0.0, 1.0);
             }
+            "fade" => {
+                let (from, to) = (self.bar(&words[1], v[0])?, self.bar(&words[2], v[1])?);
+                if to <= from {
+                    return Err(self.error(&words[2], "the fade ends before it starts"));
+                }
+                self.fade = Some((from, to));
+            }
             _ => {
                 s.reverb_size = v[0].clamp(0.0, 1.0);
                 s.reverb_damp = v[1].clamp(0.0, 1.0);
             }
         }
+        Ok(())
+    }
+
+    /// A bar number written as `w` with value `v`: 0 to 10000, fractions allowed.
+    fn bar(&self, w: &Word, v: f32) -> Result<f32, Error> {
+        if (0.0..=10_000.0).contains(&v) { Ok(v) } else { Err(self.error(w, "expected a bar, 0 to 10000")) }
+    }
+
+    /// The song frame where bar `bar` starts, at the song's tempo.
+    fn bar_frame(&self, bar: f32) -> u32 {
+        (bar as f64 * STEPS_PER_BAR as f64 * (RATE as f64 * 15.0) / self.song.bpm as f64).min(u32::MAX as f64) as u32
+    }
+
+    /// A line of a track that is not a placement: `duck TRACK DEPTH` or
+    /// `ramp PARAM FROM_BAR TO_BAR FROM TO`.
+    fn track_property(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+        let head = &words[0];
+        let n = self.song.n_tracks as usize - 1;
+        let mut v = [0.0; 4];
+        if head.text == "duck" {
+            let Some(w) = words.get(1) else {
+                return Err(self.missing(head, "missing a track name"));
+            };
+            let Some(source) = find(&self.track_names[..n], w.text) else {
+                return Err(self.error(w, "unknown track (a track ducks under one defined before it)"));
+            };
+            self.values(&words[1..], 1, &mut v)?;
+            let t = &mut self.song.tracks[n];
+            (t.duck, t.duck_depth) = (Some(source as u8), v[0].clamp(0.0, 1.0));
+            return Ok(());
+        }
+        let Some(w) = words.get(1) else {
+            return Err(self.missing(head, "missing a parameter"));
+        };
+        let Some(param) = RAMP_PARAMS.iter().position(|p| *p == w.text) else {
+            return Err(self.error(w, "unknown ramp parameter (cutoff, gain, delay, reverb, drive)"));
+        };
+        self.values(&words[1..], 4, &mut v)?;
+        let (from_bar, to_bar) = (self.bar(&words[2], v[0])?, self.bar(&words[3], v[1])?);
+        if to_bar < from_bar {
+            return Err(self.error(&words[3], "the ramp ends before it starts"));
+        }
+        let s = &self.song;
+        if s.n_ramps as usize == MAX_RAMPS {
+            return Err(self.error(head, "too many ramps (64 at most)"));
+        }
+        let (lo, hi) = RAMP_RANGES[param];
+        let (from, to) = (v[2].clamp(lo, hi), v[3].clamp(lo, hi));
+        let span = if param == 0 { libm::log2f(to / from) } else { to - from };
+        let ramp = Ramp { param: param as u8, start: self.bar_frame(from_bar), end: self.bar_frame(to_bar), from, span };
+        let s = &mut self.song;
+        s.ramps[s.n_ramps as usize] = ramp;
+        s.n_ramps += 1;
+        s.tracks[n].n_ramps += 1;
         Ok(())
     }
 

@@ -5,7 +5,7 @@
 //! (`docs/song.md`, "Patches"), as the timeline's `props.rs` does.
 
 use crate::RATE;
-use crate::model::{Filter, NOTE, Patch, Wave};
+use crate::model::{Filter, MAX_UNISON, NOTE, Patch, Wave};
 
 /// The word a property takes before its numbers, if any.
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -61,6 +61,12 @@ pub(crate) const PATCH: &[PatchProp] = &[
     row("reverb", Lead::None, 1, |p, _, v| p.reverb = v[0].clamp(0.0, 2.0)),
     row("vibrato", Lead::None, 2, |p, _, v| (p.vibrato, p.vibrato_rate) = (v[0].clamp(0.0, 12.0), v[1].clamp(0.0, 50.0))),
     row("key", Lead::Note, 0, |p, code, _| p.key = code - NOTE),
+    row("drive", Lead::None, 1, |p, _, v| p.drive = v[0].clamp(0.0, 8.0)),
+    row("unison", Lead::None, 3, |p, _, v| {
+        p.unison = libm::roundf(v[0].clamp(1.0, MAX_UNISON as f32)) as u8;
+        p.detune = v[1].clamp(0.0, 2.0);
+        p.spread = v[2].clamp(0.0, 1.0);
+    }),
 ];
 
 /// The waveforms by name; a `Lead::Wave` word's code is its index.
