@@ -90,7 +90,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config_with(0x696e_7472_6f, RENDERED_CASES / 3))]
+    #![proptest_config(config_with(0x0069_6e74_726f, RENDERED_CASES / 3))]
 
     #[test]
     fn mutated_intros_render_clean_or_give_located_errors(ops in mutation()) {
@@ -102,7 +102,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(config_with(0x7061_7273_65, 512))]
+    #![proptest_config(config_with(0x0070_6172_7365, 512))]
 
     /// The parser alone, on many more mutations (a parsed song is not rendered).
     #[test]
@@ -113,10 +113,10 @@ proptest! {
         std::fs::write(&path, &src).unwrap();
         let result = load(&path);
         std::fs::remove_file(&path).ok();
-        if let Err(e) = result {
-            if let Err(why) = located(&path, &e) {
-                failure("parsed", "song", &src, format!("{why}\nmutations: {ops:?}"))?;
-            }
+        if let Err(e) = result
+            && let Err(why) = located(&path, &e)
+        {
+            failure("parsed", "song", &src, format!("{why}\nmutations: {ops:?}"))?;
         }
     }
 }
