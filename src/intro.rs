@@ -3,7 +3,7 @@
 //! a scene can be edited while it plays; and the moment the intro shows at
 //! `t`, its lights following the song.
 
-use raytro_engine::timeline::{Error, Moment, Timeline, MAX_SOURCE_BYTES};
+use raytro_engine::timeline::{TimelineError, Moment, Timeline, MAX_SOURCE_BYTES};
 use raytro_synth::Song;
 use std::io::Read;
 use std::path::{Path, PathBuf};
@@ -29,7 +29,7 @@ pub fn moment<'a>(timeline: &'a Timeline, song: &Song, t: f32) -> Moment<'a> {
 }
 
 /// `file:line:column: reason`, with the offending word quoted.
-pub fn describe(path: &str, src: &[u8], e: &Error) -> String {
+pub fn describe(path: &str, src: &[u8], e: &TimelineError) -> String {
     // The offending word is a token of a line that was read, so it is UTF-8.
     let span = e.found.start as usize..(e.found.start + e.found.len) as usize;
     let found = src.get(span).and_then(|b| std::str::from_utf8(b).ok()).unwrap_or("");

@@ -68,13 +68,13 @@ fn sphere(o: DVec3, d: DVec3, c: DVec3, r: f64) -> Option<f64> {
 }
 
 /// The scene in f64, traced pixel by pixel.
-struct Reference {
+struct F64Tracer {
     scene: Scene,
     spheres: Vec<(DVec3, f64, Material)>,
 }
 
-impl Reference {
-    fn new(scene: &Scene) -> Reference {
+impl F64Tracer {
+    fn new(scene: &Scene) -> F64Tracer {
         let spheres = scene
             .objects
             .iter()
@@ -83,7 +83,7 @@ impl Reference {
                 Shape::Plane { .. } => unreachable!("spheres only"),
             })
             .collect();
-        Reference { scene: *scene, spheres }
+        F64Tracer { scene: *scene, spheres }
     }
 
     /// Closest sphere hit (index, distance) or light (None, distance).
@@ -188,7 +188,7 @@ fn settings(square: u32, isa: Isa) -> Settings {
 /// The engine's per-pixel and adaptive frames of `scene` against the f64
 /// trace, each above its PSNR floor, and the same on every instruction set.
 fn check(name: &str, scene: &Scene, per_pixel_floor: f64, adaptive_floor: f64) {
-    let want = Reference::new(scene).render();
+    let want = F64Tracer::new(scene).render();
     let got = engine(scene, &settings(1, Isa::detect()));
     let per_pixel = image::compare(&got, &want);
     let adaptive = image::compare(&engine(scene, &settings(8, Isa::detect())), &want);

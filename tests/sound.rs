@@ -32,7 +32,7 @@ fn turn() -> std::sync::MutexGuard<'static, ()> {
     TURN.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-type Frame = [i16; 2];
+type Stereo = [i16; 2];
 
 /// The intro's length, seconds.
 fn duration() -> f32 {
@@ -40,7 +40,7 @@ fn duration() -> f32 {
 }
 
 /// The frames of a 16-bit stereo WAV file at [`RATE`], checking its header.
-fn read_wav(path: &Path) -> Vec<Frame> {
+fn read_wav(path: &Path) -> Vec<Stereo> {
     let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     assert_eq!(&bytes[..4], b"RIFF");
     assert_eq!(&bytes[8..16], b"WAVEfmt ");
@@ -53,12 +53,12 @@ fn read_wav(path: &Path) -> Vec<Frame> {
     raw(&bytes[44..])
 }
 
-fn raw(bytes: &[u8]) -> Vec<Frame> {
+fn raw(bytes: &[u8]) -> Vec<Stereo> {
     bytes.chunks_exact(4).map(|f| [i16::from_le_bytes([f[0], f[1]]), i16::from_le_bytes([f[2], f[3]])]).collect()
 }
 
 /// `raytro render --audio` of the built-in intro.
-fn soundtrack(dir: &Path) -> Vec<Frame> {
+fn soundtrack(dir: &Path) -> Vec<Stereo> {
     let wav = dir.join("intro.wav");
     let mut c = Command::new(RAYTRO);
     c.args(["render", "--audio"]).arg(&wav);
@@ -83,7 +83,7 @@ fn home(dir: &Path, name: &str, device: Option<&str>) -> (PathBuf, PathBuf) {
 
 /// Where `capture` begins in `track`: the first match at or after frame
 /// `from`, within 10 s. Panics with where it looked if there is none.
-fn offset(track: &[Frame], capture: &[Frame], from: usize) -> usize {
+fn offset(track: &[Stereo], capture: &[Stereo], from: usize) -> usize {
     let key = &capture[..capture.len().min(4800)];
     assert!(key.iter().any(|f| *f != [0, 0]), "the capture starts with 0.1 s of silence");
     let last = (from + 10 * RATE as usize).min(track.len() - key.len());
@@ -94,7 +94,7 @@ fn offset(track: &[Frame], capture: &[Frame], from: usize) -> usize {
 
 /// Asserts that `capture` is `track` from `start` seconds, or at most
 /// `late` seconds after, to its end: one span, in full.
-fn assert_plays_to_the_end(track: &[Frame], capture: &[Frame], start: f32, late: f32, what: &str) {
+fn assert_plays_to_the_end(track: &[Stereo], capture: &[Stereo], start: f32, late: f32, what: &str) {
     assert!(!capture.is_empty(), "{what}: nothing was played");
     let at = offset(track, capture, (start * RATE as f32) as usize);
     let after = (at as f32 / RATE as f32) - start;
@@ -157,7 +157,7 @@ fn real_time_device(dir: &Path) -> PathBuf {
 
 /// Plays the last [`TAIL`] seconds at full resolution on the real-time
 /// device, with `--fps`; its stderr and what the device played.
-fn play_on_real_time_device(dir: &Path, display: &x11::Display, stall: Option<u32>) -> (String, Vec<Frame>) {
+fn play_on_real_time_device(dir: &Path, display: &x11::Display, stall: Option<u32>) -> (String, Vec<Stereo>) {
     let lib = real_time_device(dir);
     let capture = dir.join("capture.raw");
     let start = (duration() - TAIL).to_string();

@@ -10,7 +10,7 @@
 
 mod support;
 
-use raytro::image::read_png;
+use raytro::headless::image::read_png;
 use raytro_synth::RATE;
 use std::path::Path;
 use std::process::Command;

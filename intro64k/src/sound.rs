@@ -173,7 +173,7 @@ impl Feed for Rendering<'_> {
 }
 
 /// The one line said when there is no sound.
-fn silent(e: raytro_pcm::Error) {
+fn silent(e: raytro_pcm::SoundError) {
     STATE.set(State::Silent);
     sys::say(&e.silent_line());
 }

@@ -11,7 +11,7 @@ use core::ptr::null_mut;
 
 /// Why there is no sound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Error {
+pub enum SoundError {
     /// `libasound.so.2` (or one of its functions) cannot be loaded.
     NoLibrary,
     /// The default device cannot be opened: the device's reason.
@@ -22,14 +22,14 @@ pub enum Error {
     Write(&'static CStr),
 }
 
-impl Error {
+impl SoundError {
     /// What went wrong, in words, and the device's reason (empty if none).
     pub fn parts(&self) -> (&'static str, &'static [u8]) {
         match self {
-            Error::NoLibrary => ("cannot load libasound.so.2, the ALSA library", b""),
-            Error::NoDevice(r) => ("cannot open the sound device `default`", r.to_bytes()),
-            Error::Refused(r) => ("the sound device refuses 16-bit stereo", r.to_bytes()),
-            Error::Write(r) => ("the sound device failed", r.to_bytes()),
+            SoundError::NoLibrary => ("cannot load libasound.so.2, the ALSA library", b""),
+            SoundError::NoDevice(r) => ("cannot open the sound device `default`", r.to_bytes()),
+            SoundError::Refused(r) => ("the sound device refuses 16-bit stereo", r.to_bytes()),
+            SoundError::Write(r) => ("the sound device failed", r.to_bytes()),
         }
     }
 }
@@ -114,8 +114,8 @@ unsafe impl Send for Pcm {}
 impl Pcm {
     /// Opens the `default` device for 16-bit stereo at `rate` frames per
     /// second, with about `latency_us` microseconds of buffer.
-    pub fn open(rate: u32, latency_us: u32) -> Result<Pcm, Error> {
-        let alsa = Alsa::load().ok_or(Error::NoLibrary)?;
+    pub fn open(rate: u32, latency_us: u32) -> Result<Pcm, SoundError> {
+        let alsa = Alsa::load().ok_or(SoundError::NoLibrary)?;
         let mut handle = null_mut();
         // SAFETY: libasound calls with valid pointers; a failed open leaves
         // no handle, a failed setup closes the one it made.
@@ -123,13 +123,13 @@ impl Pcm {
             (alsa.snd_lib_error_set_handler)(Some(quiet));
             let e = (alsa.snd_pcm_open)(&mut handle, c"default".as_ptr(), STREAM_PLAYBACK, 0);
             if e < 0 {
-                return Err(Error::NoDevice(reason(&alsa, e)));
+                return Err(SoundError::NoDevice(reason(&alsa, e)));
             }
             // Resampling allowed: the server or plug layer converts if it must.
             let e = (alsa.snd_pcm_set_params)(handle, FORMAT_S16_LE, ACCESS_RW_INTERLEAVED, 2, rate, 1, latency_us);
             if e < 0 {
                 (alsa.snd_pcm_close)(handle);
-                return Err(Error::Refused(reason(&alsa, e)));
+                return Err(SoundError::Refused(reason(&alsa, e)));
             }
         }
         Ok(Pcm { alsa, handle, underruns: 0 })
@@ -137,7 +137,7 @@ impl Pcm {
 
     /// Writes all of `frames`, waiting while the device's buffer is full; an
     /// underrun or a suspend is recovered from and writing goes on.
-    pub fn write(&mut self, mut frames: &[[i16; 2]]) -> Result<(), Error> {
+    pub fn write(&mut self, mut frames: &[[i16; 2]]) -> Result<(), SoundError> {
         while !frames.is_empty() {
             // SAFETY: the pointer and count describe live interleaved frames.
             let n = unsafe { (self.alsa.snd_pcm_writei)(self.handle, frames.as_ptr().cast(), frames.len() as c_ulong) };
@@ -150,7 +150,7 @@ impl Pcm {
                 // SAFETY: as above; `silent` = 1 keeps recovery off stderr.
                 let e = unsafe { (self.alsa.snd_pcm_recover)(self.handle, n as c_int, 1) };
                 if e < 0 {
-                    return Err(Error::Write(reason(&self.alsa, e)));
+                    return Err(SoundError::Write(reason(&self.alsa, e)));
                 }
             }
         }
@@ -179,7 +179,7 @@ impl Pcm {
 }
 
 impl Device for Pcm {
-    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), Error> {
+    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), SoundError> {
         Pcm::write(self, frames)
     }
     fn delay(&mut self) -> u64 {

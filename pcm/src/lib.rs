@@ -16,11 +16,11 @@ pub mod waveout;
 pub mod writer;
 
 #[cfg(unix)]
-pub use alsa::{Error, Pcm};
+pub use alsa::{SoundError, Pcm};
 #[cfg(windows)]
-pub use waveout::{Error, Pcm};
+pub use waveout::{SoundError, Pcm};
 
-impl Error {
+impl SoundError {
     /// The one line both builds say when there is no sound, in parts:
     /// `no sound: WHAT (REASON); playing silent`, without the parentheses
     /// when there is no reason.
@@ -38,8 +38,8 @@ mod tests {
 
     #[test]
     fn the_silent_line_has_parentheses_only_around_a_reason() {
-        assert_eq!(Error::NoLibrary.silent_line().concat(), b"no sound: cannot load libasound.so.2, the ALSA library; playing silent");
-        let line = Error::NoDevice(c"No such device").silent_line().concat();
+        assert_eq!(SoundError::NoLibrary.silent_line().concat(), b"no sound: cannot load libasound.so.2, the ALSA library; playing silent");
+        let line = SoundError::NoDevice(c"No such device").silent_line().concat();
         assert_eq!(line, b"no sound: cannot open the sound device `default` (No such device); playing silent");
     }
 }

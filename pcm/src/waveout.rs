@@ -40,7 +40,7 @@ const STALL_MS: u32 = 5_000;
 
 /// Why there is no sound.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Error {
+pub enum SoundError {
     /// The default device cannot be opened: winmm's code.
     NoDevice(u32),
     /// The device refuses 16-bit stereo at the rate asked.
@@ -51,15 +51,15 @@ pub enum Error {
     Write(u32),
 }
 
-impl Error {
+impl SoundError {
     /// What went wrong, in words, and winmm's reason (empty if none).
     pub fn parts(&self) -> (&'static str, &'static [u8]) {
         match self {
-            Error::NoDevice(code) => ("cannot open the sound device", reason(*code)),
-            Error::Refused => ("the sound device refuses 16-bit stereo", b""),
-            Error::NoMemory => ("cannot allocate the sound buffers", b""),
-            Error::Write(0) => ("the sound device stopped playing", b""),
-            Error::Write(code) => ("the sound device failed", reason(*code)),
+            SoundError::NoDevice(code) => ("cannot open the sound device", reason(*code)),
+            SoundError::Refused => ("the sound device refuses 16-bit stereo", b""),
+            SoundError::NoMemory => ("cannot allocate the sound buffers", b""),
+            SoundError::Write(0) => ("the sound device stopped playing", b""),
+            SoundError::Write(code) => ("the sound device failed", reason(*code)),
         }
     }
 }
@@ -109,7 +109,7 @@ unsafe impl Send for Pcm {}
 impl Pcm {
     /// Opens the default device for 16-bit stereo at `rate` frames per
     /// second, with about `latency_us` microseconds of buffer.
-    pub fn open(rate: u32, latency_us: u32) -> Result<Pcm, Error> {
+    pub fn open(rate: u32, latency_us: u32) -> Result<Pcm, SoundError> {
         let period = (rate as u64 * latency_us as u64 / 1_000_000 / BUFFERS as u64) as usize;
         let period = period.clamp(MIN_PERIOD, MAX_PERIOD);
         let format = WAVEFORMATEX {
@@ -127,26 +127,26 @@ impl Pcm {
             // Auto-reset, not signalled, unnamed.
             let event = CreateEventW(null(), 0, 0, null());
             if event.is_null() {
-                return Err(Error::NoMemory);
+                return Err(SoundError::NoMemory);
             }
             let ring = HeapAlloc(GetProcessHeap(), HEAP_ZERO_MEMORY, size_of::<Ring>()).cast::<Ring>();
             if ring.is_null() {
                 CloseHandle(event);
-                return Err(Error::NoMemory);
+                return Err(SoundError::NoMemory);
             }
             let mut device = null_mut();
             let e = waveOutOpen(&mut device, WAVE_MAPPER, &format, event as usize, 0, CALLBACK_EVENT);
             if e != MMSYSERR_NOERROR {
                 HeapFree(GetProcessHeap(), 0, ring.cast());
                 CloseHandle(event);
-                return Err(if e == WAVERR_BADFORMAT { Error::Refused } else { Error::NoDevice(e) });
+                return Err(if e == WAVERR_BADFORMAT { SoundError::Refused } else { SoundError::NoDevice(e) });
             }
             Ok(Pcm { device, event, ring, period, next: 0, filled: 0, queued: [false; BUFFERS], written: 0, played: 0, position: 0, underruns: 0 })
         }
     }
 
     /// Writes all of `frames`, waiting while every buffer is with the device.
-    pub fn write(&mut self, mut frames: &[[i16; 2]]) -> Result<(), Error> {
+    pub fn write(&mut self, mut frames: &[[i16; 2]]) -> Result<(), SoundError> {
         while !frames.is_empty() {
             if self.filled == 0 {
                 self.reclaim(self.next)?;
@@ -209,7 +209,7 @@ impl Pcm {
 
     /// Hands the buffer being filled to the device; the next one is filled
     /// from then on. Finding no buffer still playing means the device ran dry.
-    fn submit(&mut self) -> Result<(), Error> {
+    fn submit(&mut self) -> Result<(), SoundError> {
         let bytes = (self.filled * FRAME_BYTES as usize) as u32;
         let playing = (0..BUFFERS).any(|i| self.queued[i] && !self.done(i));
         if !playing && self.written > self.filled as u64 {
@@ -227,12 +227,12 @@ impl Pcm {
             });
             let e = waveOutPrepareHeader(self.device, header, size_of::<WAVEHDR>() as u32);
             if e != MMSYSERR_NOERROR {
-                return Err(Error::Write(e));
+                return Err(SoundError::Write(e));
             }
             self.queued[i] = true;
             let e = waveOutWrite(self.device, header, size_of::<WAVEHDR>() as u32);
             if e != MMSYSERR_NOERROR {
-                return Err(Error::Write(e));
+                return Err(SoundError::Write(e));
             }
         }
         self.next = (i + 1) % BUFFERS;
@@ -249,14 +249,14 @@ impl Pcm {
     }
 
     /// Waits until the device is done with buffer `i`, and takes it back.
-    fn reclaim(&mut self, i: usize) -> Result<(), Error> {
+    fn reclaim(&mut self, i: usize) -> Result<(), SoundError> {
         if !self.queued[i] {
             return Ok(());
         }
         let mut waited = 0;
         while !self.done(i) {
             if waited >= STALL_MS {
-                return Err(Error::Write(0));
+                return Err(SoundError::Write(0));
             }
             // SAFETY: a valid event handle. A signal for another buffer, or
             // none within the time, just means looking again.
@@ -266,12 +266,12 @@ impl Pcm {
         // SAFETY: the device is done with the header, prepared by `submit`.
         let e = unsafe { waveOutUnprepareHeader(self.device, addr_of_mut!((*self.ring).headers[i]), size_of::<WAVEHDR>() as u32) };
         self.queued[i] = false;
-        if e != MMSYSERR_NOERROR { Err(Error::Write(e)) } else { Ok(()) }
+        if e != MMSYSERR_NOERROR { Err(SoundError::Write(e)) } else { Ok(()) }
     }
 }
 
 impl crate::writer::Device for Pcm {
-    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), Error> {
+    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), SoundError> {
         Pcm::write(self, frames)
     }
     fn delay(&mut self) -> u64 {

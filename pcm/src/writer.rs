@@ -6,7 +6,7 @@
 //! What is played, the wall clock and where the measures go are the
 //! caller's ([`Feed`]); the device is any backend ([`crate::Pcm`]).
 
-use crate::Error;
+use crate::SoundError;
 
 /// Frames rendered and written at a time.
 pub const CHUNK: usize = 1024;
@@ -18,7 +18,7 @@ pub const LATENCY_US: u32 = 100_000;
 pub trait Device {
     /// Writes all of `frames`, waiting while the device's buffer is full;
     /// an underrun is recovered from and counted.
-    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), Error>;
+    fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), SoundError>;
     /// Frames written but not yet heard (0 when the device cannot say).
     fn delay(&mut self) -> u64;
     /// How many times the device has run dry so far.
@@ -67,7 +67,7 @@ const WAIT: f64 = 0.001;
 
 /// Writes `feed` to `device` from intro frame `origin` on, at `rate` frames
 /// a second, until the feed ends or stops; an error of the device ends it.
-pub fn write<D: Device, F: Feed>(device: &mut D, feed: &mut F, origin: u64, rate: u32) -> Result<Ended, Error> {
+pub fn write<D: Device, F: Feed>(device: &mut D, feed: &mut F, origin: u64, rate: u32) -> Result<Ended, SoundError> {
     let mut chunk = [[0i16; 2]; CHUNK];
     let began = feed.now();
     let mut written = 0u64;
@@ -117,9 +117,9 @@ mod tests {
     }
 
     impl Device for Fake {
-        fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), Error> {
+        fn write(&mut self, frames: &[[i16; 2]]) -> Result<(), SoundError> {
             if self.fail_after.is_some_and(|n| self.got.len() >= n) {
-                return Err(Error::Write(c"gone"));
+                return Err(SoundError::Write(c"gone"));
             }
             self.got.extend_from_slice(frames);
             Ok(())
@@ -211,6 +211,6 @@ mod tests {
         assert_eq!(write(&mut device, &mut f, 1000, 48_000), Ok(Ended::Stopped));
         assert!(!device.drained);
         let mut failing = Fake { got: Vec::new(), queue: 10, drained: false, fail_after: Some(1400) };
-        assert_eq!(write(&mut failing, &mut feed(5000), 0, 48_000), Err(Error::Write(c"gone")));
+        assert_eq!(write(&mut failing, &mut feed(5000), 0, 48_000), Err(SoundError::Write(c"gone")));
     }
 }

@@ -351,7 +351,7 @@ fn get_opt<T>(m: &Mutex<Option<Arc<T>>>) -> Option<Arc<T>> {
 }
 
 /// No sound: the picture goes on alone, and the user is told in one line.
-fn silent(shared: &Shared, e: raytro_pcm::Error) {
+fn silent(shared: &Shared, e: raytro_pcm::SoundError) {
     shared.state.set(State::Silent);
     eprintln!("raytro: {}", String::from_utf8_lossy(&e.silent_line().concat()));
 }

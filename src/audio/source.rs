@@ -1,7 +1,7 @@
 //! Where the song comes from: the built-in one, or a `--song` file, and its
 //! errors as one line each.
 
-use raytro_synth::{Error, Song};
+use raytro_synth::{SongError, Song};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -17,7 +17,7 @@ pub fn builtin() -> Arc<Song> {
 }
 
 /// `file:line:column: reason`, with the offending word quoted.
-pub fn describe(path: &str, src: &str, e: &Error) -> String {
+pub fn describe(path: &str, src: &str, e: &SongError) -> String {
     let found = e.found(src);
     let found = if found.is_empty() { String::new() } else { format!(" `{found}`") };
     format!("{path}:{}:{}: {}{found}", e.line, e.column, e.message)

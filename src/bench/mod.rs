@@ -66,9 +66,9 @@ const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 
 /// The scene and texts of `config` at `t`.
-type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
+type SceneTexts<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
 
-fn shown_at<'a>(timeline: &'a Timeline, song: &Song, config: &Config, t: f32) -> Shown<'a> {
+fn shown_at<'a>(timeline: &'a Timeline, song: &Song, config: &Config, t: f32) -> SceneTexts<'a> {
     if config.thesis {
         (Scene::thesis(), List::new())
     } else {
@@ -121,7 +121,7 @@ impl Tally {
 
     /// Times one render of `(scene, texts)` (from `Frame::new` on) into
     /// `buffer`; with `measure`, also its error against `reference`.
-    fn render(&mut self, (scene, texts): &Shown, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
+    fn render(&mut self, (scene, texts): &SceneTexts, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
         let (w, h) = (config.width, config.height);
         let start = Instant::now();
         let frame = Frame::new(scene, texts, w, h);

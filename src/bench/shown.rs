@@ -59,7 +59,7 @@ const QUICK_SAMPLE_STEP: f32 = 0.5;
 
 /// A shown frame kept for comparison.
 #[derive(Clone, Copy, Debug)]
-struct Sample {
+struct Kept {
     t: f32,
     step: Step,
     square: u32,
@@ -78,7 +78,7 @@ struct Replay {
     rung_sum: f64,
     render_s: f64,
     upscale_s: f64,
-    samples: Vec<Sample>,
+    samples: Vec<Kept>,
 }
 
 impl Replay {
@@ -153,7 +153,7 @@ fn replay(timeline: &Timeline, song: &Song, spans: &[(f32, f32)], step: f32, siz
             let shown = replay_frame(&mut presenter, &moment, size, &settings, &mut window, &mut inner, &mut Cores);
             r.count(&shown, period);
             if t >= next_sample {
-                r.samples.push(Sample { t, step: shown.plan.step, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
+                r.samples.push(Kept { t, step: shown.plan.step, square: settings.square, psnr: f64::NAN, flip: f64::NAN });
                 while next_sample <= t {
                     next_sample += step;
                 }
@@ -173,7 +173,7 @@ pub(crate) fn replay_frame<'a, W: Workers<'a>>(presenter: &mut Presenter, moment
 }
 
 /// The frame shown at `sample`, rendered again, against the reference.
-fn measure(timeline: &Timeline, song: &Song, size: (u32, u32), sample: &mut Sample, reference: &[u32], with_flip: bool) {
+fn measure(timeline: &Timeline, song: &Song, size: (u32, u32), sample: &mut Kept, reference: &[u32], with_flip: bool) {
     let (w, h) = size;
     let settings = sample.step.settings(&Settings { square: sample.square, ..Settings::default() });
     let (iw, ih) = internal_size(w, h, sample.step.scale);

@@ -42,9 +42,9 @@ pub fn to_rgb(pixels: &[u32]) -> Vec<u8> {
     pixels.iter().flat_map(|&p| unpack(p).map(|c| c as u8)).collect()
 }
 
-/// Error of an image against a reference of the same size.
+/// Difference of an image against a reference of the same size.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Error {
+pub struct Difference {
     /// Peak signal-to-noise ratio over all channels, dB (infinite if equal).
     pub psnr: f64,
     /// Largest absolute difference of any channel, 0 to 255.
@@ -54,7 +54,7 @@ pub struct Error {
 }
 
 /// Compares `image` with `reference` channel by channel.
-pub fn compare(image: &[u32], reference: &[u32]) -> Error {
+pub fn compare(image: &[u32], reference: &[u32]) -> Difference {
     assert_eq!(image.len(), reference.len(), "images of different sizes");
     let (mut sq, mut max_abs, mut off) = (0u64, 0u32, 0usize);
     for (&a, &b) in image.iter().zip(reference) {
@@ -69,7 +69,7 @@ pub fn compare(image: &[u32], reference: &[u32]) -> Error {
     }
     let mse = sq as f64 / (image.len().max(1) * 3) as f64;
     let psnr = if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0f64 * 255.0 / mse).log10() };
-    Error { psnr, max_abs, off_by_more_than_2: off as f64 / image.len().max(1) as f64 }
+    Difference { psnr, max_abs, off_by_more_than_2: off as f64 / image.len().max(1) as f64 }
 }
 
 #[cfg(test)]

@@ -28,7 +28,7 @@ use core::ptr::addr_of_mut;
 pub use load::load;
 pub use parse::{MAX_SECONDS, MAX_SOURCE_BYTES};
 pub use model::{
-    Error, Filter, MAX_LANES, MAX_RAMPS, MAX_UNISON, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
+    SongError, Filter, MAX_LANES, MAX_RAMPS, MAX_UNISON, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_PATTERN_STEPS, MAX_SONG_TRACKS,
     Patch, STEPS_PER_BAR, Song, Wave,
 };
 /// A song's tables, public so that a build script can write a parsed song as
@@ -42,7 +42,7 @@ pub use model::{Pattern, Placement, Ramp, Track};
 pub const RATE: u32 = 48_000;
 
 /// Voices: one per lane of every track.
-const VOICES: usize = MAX_TRACKS * MAX_LANES;
+const VOICES: usize = MAX_SONG_TRACKS * MAX_LANES;
 /// Frames mixed per inner block.
 const BLOCK: usize = 256;
 
@@ -65,7 +65,7 @@ pub struct Synth<'a> {
     delay_bus: [[f32; 2]; BLOCK],
     reverb_bus: [f32; BLOCK],
     /// Each track's loudest envelope over the block: what later tracks duck under.
-    envelopes: [[f32; BLOCK]; MAX_TRACKS],
+    envelopes: [[f32; BLOCK]; MAX_SONG_TRACKS],
 }
 
 impl<'a> Synth<'a> {

@@ -11,9 +11,9 @@ pub const MAX_PATCHES: usize = 16;
 /// Patterns per song.
 pub const MAX_PATTERNS: usize = 64;
 /// Steps of all lanes of all patterns together.
-pub const MAX_STEPS: usize = 16_384;
+pub const MAX_PATTERN_STEPS: usize = 16_384;
 /// Tracks per song.
-pub const MAX_TRACKS: usize = 12;
+pub const MAX_SONG_TRACKS: usize = 12;
 /// Lanes (simultaneous notes) per pattern, so voices per track.
 pub const MAX_LANES: usize = 4;
 /// Patterns placed on tracks, all tracks together.
@@ -29,7 +29,7 @@ pub const STEPS_PER_BAR: u32 = 16;
 /// `start` and `len` locate the offending word in the text (`len` 0 when the
 /// error is about something missing).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Error {
+pub struct SongError {
     pub line: u32,
     pub column: u32,
     pub message: &'static str,
@@ -37,7 +37,7 @@ pub struct Error {
     pub len: u32,
 }
 
-impl Error {
+impl SongError {
     /// The offending word's text, empty when the error is about a missing one.
     pub fn found<'a>(&self, src: &'a str) -> &'a str {
         src.get(self.start as usize..(self.start + self.len) as usize)
@@ -225,8 +225,8 @@ pub struct Song {
     pub fade_end: u32,
     pub patches: [Patch; MAX_PATCHES],
     pub patterns: [Pattern; MAX_PATTERNS],
-    pub steps: [u8; MAX_STEPS],
-    pub tracks: [Track; MAX_TRACKS],
+    pub steps: [u8; MAX_PATTERN_STEPS],
+    pub tracks: [Track; MAX_SONG_TRACKS],
     pub placements: [Placement; MAX_PLACEMENTS],
     pub ramps: [Ramp; MAX_RAMPS],
     pub n_ramps: u8,

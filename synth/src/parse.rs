@@ -3,7 +3,7 @@
 //! timeline's, located with `raytro_lex`.
 
 use crate::model::{
-    ACCENT, Error, HOLD, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_STEPS, MAX_TRACKS,
+    ACCENT, SongError, HOLD, MAX_PATCHES, MAX_PATTERNS, MAX_PLACEMENTS, MAX_PATTERN_STEPS, MAX_SONG_TRACKS,
     MAX_LANES, MAX_RAMPS, NOTE, Patch, Pattern, Placement, REST, Ramp, SOFT, STEPS_PER_BAR, Song, Track,
 };
 use crate::RATE;
@@ -35,7 +35,7 @@ struct Parser<'a> {
     block: Block,
     patch_names: [&'a str; MAX_PATCHES],
     pattern_names: [&'a str; MAX_PATTERNS],
-    track_names: [&'a str; MAX_TRACKS],
+    track_names: [&'a str; MAX_SONG_TRACKS],
     pulse: Option<Word<'a>>,
     /// The master's fade, in bars (frames once the tempo is known).
     fade: Option<(f32, f32)>,
@@ -69,7 +69,7 @@ const TOO_LONG: &str = "the song is longer than 256 KiB (262144 bytes)";
 
 impl Song {
     /// Parses a song text (`docs/song.md`).
-    pub fn parse(text: &str) -> Result<Song, Error> {
+    pub fn parse(text: &str) -> Result<Song, SongError> {
         if text.len() > MAX_SOURCE_BYTES {
             return Err(error_in(text.as_bytes(), MAX_SOURCE_BYTES, TOO_LONG));
         }
@@ -78,7 +78,7 @@ impl Song {
 
     /// Parses a song file's bytes: too long a file or invalid UTF-8 is an
     /// error at its line and column too.
-    pub fn parse_bytes(src: &[u8]) -> Result<Song, Error> {
+    pub fn parse_bytes(src: &[u8]) -> Result<Song, SongError> {
         if src.len() > MAX_SOURCE_BYTES {
             return Err(error_in(src, MAX_SOURCE_BYTES, TOO_LONG));
         }
@@ -90,9 +90,9 @@ impl Song {
 }
 
 /// An error about nothing in particular at byte `at` of `src`, which need not be UTF-8.
-fn error_in(src: &[u8], at: usize, message: &'static str) -> Error {
+fn error_in(src: &[u8], at: usize, message: &'static str) -> SongError {
     let (line, column) = line_column(src, at);
-    Error { line, column, message, start: at as u32, len: 0 }
+    SongError { line, column, message, start: at as u32, len: 0 }
 }
 
 /// A song with the defaults of every setting and nothing in its tables.
@@ -110,8 +110,8 @@ fn blank() -> Song {
         end_step: 0,
         patches: [Patch::DEFAULT; MAX_PATCHES],
         patterns: [Pattern::default(); MAX_PATTERNS],
-        steps: [REST; MAX_STEPS],
-        tracks: [Track::default(); MAX_TRACKS],
+        steps: [REST; MAX_PATTERN_STEPS],
+        tracks: [Track::default(); MAX_SONG_TRACKS],
         placements: [Placement::default(); MAX_PLACEMENTS],
         n_patches: 0,
         n_patterns: 0,
@@ -125,14 +125,14 @@ fn blank() -> Song {
     }
 }
 
-fn parse(src: &str) -> Result<Song, Error> {
+fn parse(src: &str) -> Result<Song, SongError> {
     let mut p = Parser {
         src,
         song: blank(),
         block: Block::Header,
         patch_names: [""; MAX_PATCHES],
         pattern_names: [""; MAX_PATTERNS],
-        track_names: [""; MAX_TRACKS],
+        track_names: [""; MAX_SONG_TRACKS],
         pulse: None,
         fade: None,
     };
@@ -169,17 +169,17 @@ fn find(names: &[&str], name: &str) -> Option<usize> {
 }
 
 impl<'a> Parser<'a> {
-    fn error_at(&self, start: usize, message: &'static str, len: usize) -> Error {
+    fn error_at(&self, start: usize, message: &'static str, len: usize) -> SongError {
         let start = start.min(self.src.len());
-        Error { len: len as u32, ..error_in(self.src.as_bytes(), start, message) }
+        SongError { len: len as u32, ..error_in(self.src.as_bytes(), start, message) }
     }
 
-    fn error(&self, w: &Word, message: &'static str) -> Error {
+    fn error(&self, w: &Word, message: &'static str) -> SongError {
         self.error_at(w.start, message, w.text.len())
     }
 
     /// An error about something missing after word `w`.
-    fn missing(&self, w: &Word, message: &'static str) -> Error {
+    fn missing(&self, w: &Word, message: &'static str) -> SongError {
         self.error_at(w.start + w.text.len(), message, 0)
     }
 
@@ -188,7 +188,7 @@ impl<'a> Parser<'a> {
         line: &'a str,
         offset: usize,
         out: &mut [Word<'a>; MAX_WORDS],
-    ) -> Result<usize, Error> {
+    ) -> Result<usize, SongError> {
         // A comment starts with a word that starts with `#` (so `F#3` is a note).
         let mut n = 0;
         let mut rest = line;
@@ -214,12 +214,12 @@ impl<'a> Parser<'a> {
         Ok(n)
     }
 
-    fn number(&self, w: &Word) -> Result<f32, Error> {
+    fn number(&self, w: &Word) -> Result<f32, SongError> {
         decimal(w.text).ok_or_else(|| self.error(w, "expected a number"))
     }
 
     /// The numbers after the property word: exactly `count` of them.
-    fn values(&self, words: &[Word], count: usize, out: &mut [f32; 4]) -> Result<(), Error> {
+    fn values(&self, words: &[Word], count: usize, out: &mut [f32; 4]) -> Result<(), SongError> {
         if words.len() < count + 1 {
             return Err(self.missing(&words[words.len() - 1], "missing a value"));
         }
@@ -232,7 +232,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn name(&self, words: &[Word<'a>], what: &'static str) -> Result<&'a str, Error> {
+    fn name(&self, words: &[Word<'a>], what: &'static str) -> Result<&'a str, SongError> {
         let Some(w) = words.get(1) else {
             return Err(self.missing(&words[0], what));
         };
@@ -250,7 +250,7 @@ impl<'a> Parser<'a> {
         Ok(w.text)
     }
 
-    fn close_block(&mut self) -> Result<(), Error> {
+    fn close_block(&mut self) -> Result<(), SongError> {
         if let Block::Pattern(at) = self.block {
             let pattern = &self.song.patterns[self.song.n_patterns as usize - 1];
             if pattern.lanes == 0 || pattern.len == 0 {
@@ -260,7 +260,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn command(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn command(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         match head.text {
             "patch" | "pattern" | "track" => {
@@ -279,7 +279,7 @@ impl<'a> Parser<'a> {
     }
 
     /// Checks a new block's name against those of its kind (`names`, `max` at most).
-    fn check_new(&self, words: &[Word<'a>], names: &[&str], max: usize, what: [&'static str; 2]) -> Result<(), Error> {
+    fn check_new(&self, words: &[Word<'a>], names: &[&str], max: usize, what: [&'static str; 2]) -> Result<(), SongError> {
         if find(names, words[1].text).is_some() {
             return Err(self.error(&words[1], what[0]));
         }
@@ -290,14 +290,14 @@ impl<'a> Parser<'a> {
     }
 
     /// An error if a word follows the first `n` of `words`.
-    fn no_extra(&self, words: &[Word], n: usize) -> Result<(), Error> {
+    fn no_extra(&self, words: &[Word], n: usize) -> Result<(), SongError> {
         match words.get(n) {
             Some(extra) => Err(self.error(extra, "unexpected extra word")),
             None => Ok(()),
         }
     }
 
-    fn open(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn open(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         let name = self.name(words, "missing a name")?;
         match head.text {
@@ -307,7 +307,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn open_patch(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), Error> {
+    fn open_patch(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), SongError> {
         let n = self.song.n_patches as usize;
         let what = ["a patch of this name is already defined", "too many patches (16 at most)"];
         self.check_new(words, &self.patch_names[..n], MAX_PATCHES, what)?;
@@ -318,7 +318,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn open_pattern(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), Error> {
+    fn open_pattern(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), SongError> {
         let n = self.song.n_patterns as usize;
         let what = ["a pattern of this name is already defined", "too many patterns (64 at most)"];
         self.check_new(words, &self.pattern_names[..n], MAX_PATTERNS, what)?;
@@ -331,10 +331,10 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn open_track(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), Error> {
+    fn open_track(&mut self, words: &[Word<'a>], name: &'a str) -> Result<(), SongError> {
         let n = self.song.n_tracks as usize;
         let what = ["a track of this name is already defined", "too many tracks (12 at most)"];
-        self.check_new(words, &self.track_names[..n], MAX_TRACKS, what)?;
+        self.check_new(words, &self.track_names[..n], MAX_SONG_TRACKS, what)?;
         let Some(patch) = words.get(2) else {
             return Err(self.missing(&words[1], "missing the track's patch"));
         };
@@ -358,14 +358,14 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn lookup(&self, props: &Props, w: &Word, unknown: &'static str) -> Result<usize, Error> {
+    fn lookup(&self, props: &Props, w: &Word, unknown: &'static str) -> Result<usize, SongError> {
         props
             .iter()
             .position(|(name, _)| *name == w.text)
             .ok_or_else(|| self.error(w, unknown))
     }
 
-    fn header(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn header(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         let prop = self.lookup(HEADER_PROPS, head, "unknown setting")?;
         if HEADER_PROPS[prop].0 == "pulse" {
@@ -409,7 +409,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A bar number written as `w` with value `v`: 0 to 10000, fractions allowed.
-    fn bar(&self, w: &Word, v: f32) -> Result<f32, Error> {
+    fn bar(&self, w: &Word, v: f32) -> Result<f32, SongError> {
         if (0.0..=10_000.0).contains(&v) { Ok(v) } else { Err(self.error(w, "expected a bar, 0 to 10000")) }
     }
 
@@ -420,7 +420,7 @@ impl<'a> Parser<'a> {
 
     /// A line of a track that is not a placement: `duck TRACK DEPTH` or
     /// `ramp PARAM FROM_BAR TO_BAR FROM TO`.
-    fn track_property(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn track_property(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         let n = self.song.n_tracks as usize - 1;
         let mut v = [0.0; 4];
@@ -462,7 +462,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn patch_property(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn patch_property(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         if HEADER_PROPS.iter().any(|(n, _)| *n == head.text) && props::find(head.text).is_none() {
             return Err(self.error(head, "song settings come before the first patch, pattern or track"));
@@ -488,7 +488,7 @@ impl<'a> Parser<'a> {
     }
 
     /// The code of a property's leading word: a waveform's or filter's index, or a note's step code.
-    fn lead_word(&self, lead: Lead, w: &Word) -> Result<u8, Error> {
+    fn lead_word(&self, lead: Lead, w: &Word) -> Result<u8, SongError> {
         let index = |names: &[&str]| names.iter().position(|n| *n == w.text).map(|i| i as u8);
         let (code, message) = match lead {
             Lead::Wave => (index(&WAVES.map(|(n, _)| n)), "unknown wave (sine, triangle, saw, square, noise)"),
@@ -498,7 +498,7 @@ impl<'a> Parser<'a> {
         code.ok_or_else(|| self.error(w, message))
     }
 
-    fn lane(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn lane(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let index = self.song.n_patterns as usize - 1;
         let pattern = self.song.patterns[index];
         if pattern.lanes as usize == MAX_LANES {
@@ -520,7 +520,7 @@ impl<'a> Parser<'a> {
                 })?,
             };
             let s = &mut self.song;
-            if s.n_steps as usize == MAX_STEPS {
+            if s.n_steps as usize == MAX_PATTERN_STEPS {
                 return Err(self.error(w, "too many steps in the song (16384 at most)"));
             }
             s.steps[s.n_steps as usize] = code;
@@ -542,7 +542,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn placement(&mut self, words: &[Word<'a>]) -> Result<(), Error> {
+    fn placement(&mut self, words: &[Word<'a>]) -> Result<(), SongError> {
         let head = &words[0];
         let bar = self.number(head).map_err(|_| self.error(head, "expected a bar number"))?;
         if !((0.0..=10_000.0).contains(&bar) && bar == (bar as u32) as f32) {
@@ -577,7 +577,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A pattern's name, optionally transposed (`bass+5`), placed at step 0.
-    fn item(&self, w: &Word) -> Result<Placement, Error> {
+    fn item(&self, w: &Word) -> Result<Placement, SongError> {
         let (name, transpose) = match w.text.find(['+', '-']) {
             Some(i) => {
                 let t = decimal(&w.text[i..]).filter(|t| *t == (*t as i32) as f32 && (-48.0..=48.0).contains(t));
@@ -592,7 +592,7 @@ impl<'a> Parser<'a> {
     }
 
     /// Appends placement `p` (written as `w`) to the current track.
-    fn place(&mut self, w: &Word, p: Placement) -> Result<(), Error> {
+    fn place(&mut self, w: &Word, p: Placement) -> Result<(), SongError> {
         let s = &mut self.song;
         let track = s.tracks[s.n_tracks as usize - 1];
         if track.count > 0 {

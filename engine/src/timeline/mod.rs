@@ -12,7 +12,7 @@ mod parse;
 pub mod props;
 
 pub use ease::Ease;
-pub use parse::{decimal, Error, MAX_SOURCE_BYTES};
+pub use parse::{decimal, TimelineError, MAX_SOURCE_BYTES};
 
 use crate::fixed::List;
 use crate::scene::{Material, Object, Scene};
@@ -30,7 +30,7 @@ pub const MAX_TEXTS: usize = 8;
 /// Bytes of names and texts in one timeline.
 pub const MAX_STRING_BYTES: usize = 4096;
 
-/// A byte range: of [`Timeline`]'s strings, or of the source in an [`Error`].
+/// A byte range: of [`Timeline`]'s strings, or of the source in an [`TimelineError`].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Span {
     pub start: u32,
@@ -153,13 +153,13 @@ pub struct Moment<'a> {
 
 impl Timeline {
     /// Parses a timeline; on error, the line, column and reason.
-    pub fn parse(src: &str) -> Result<Timeline, Error> {
+    pub fn parse(src: &str) -> Result<Timeline, TimelineError> {
         parse::parse(src)
     }
 
     /// Parses a timeline file's bytes: too long a file or invalid UTF-8 is an
     /// error at its line and column too.
-    pub fn parse_bytes(src: &[u8]) -> Result<Timeline, Error> {
+    pub fn parse_bytes(src: &[u8]) -> Result<Timeline, TimelineError> {
         parse::parse_bytes(src)
     }
 

@@ -21,7 +21,7 @@ pub const MAX_SOURCE_BYTES: usize = 1 << 20;
 
 /// A parse error: where, and why. `found` is the offending token, if any.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Error {
+pub struct TimelineError {
     /// 1-based line and column (in characters).
     pub line: u32,
     pub column: u32,
@@ -29,7 +29,7 @@ pub struct Error {
     pub found: Span,
 }
 
-impl Error {
+impl TimelineError {
     /// The offending token's text, empty when the error is about a missing one.
     pub fn found<'a>(&self, src: &'a str) -> &'a str {
         src.get(self.found.start as usize..(self.found.start + self.found.len) as usize).unwrap_or("")
@@ -37,9 +37,9 @@ impl Error {
 
     /// An error at byte `at` of `src`, which need not be valid UTF-8: the
     /// column counts the characters (the bytes that start one) before it.
-    fn at(src: &[u8], at: usize, len: usize, message: &'static str) -> Error {
+    fn at(src: &[u8], at: usize, len: usize, message: &'static str) -> TimelineError {
         let (line, column) = line_column(src, at);
-        Error { line, column, message, found: Span { start: at as u32, len: len as u32 } }
+        TimelineError { line, column, message, found: Span { start: at as u32, len: len as u32 } }
     }
 }
 
@@ -94,19 +94,19 @@ struct Parser<'a> {
 }
 
 /// [`parse`] of a file's bytes: its length and encoding checked first.
-pub fn parse_bytes(src: &[u8]) -> Result<Timeline, Error> {
+pub fn parse_bytes(src: &[u8]) -> Result<Timeline, TimelineError> {
     if src.len() > MAX_SOURCE_BYTES {
-        return Err(Error::at(src, MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
+        return Err(TimelineError::at(src, MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
     }
     match core::str::from_utf8(src) {
         Ok(s) => parse(s),
-        Err(e) => Err(Error::at(src, e.valid_up_to(), 0, "invalid UTF-8: a timeline is UTF-8 text")),
+        Err(e) => Err(TimelineError::at(src, e.valid_up_to(), 0, "invalid UTF-8: a timeline is UTF-8 text")),
     }
 }
 
-pub fn parse(src: &str) -> Result<Timeline, Error> {
+pub fn parse(src: &str) -> Result<Timeline, TimelineError> {
     if src.len() > MAX_SOURCE_BYTES {
-        return Err(Error::at(src.as_bytes(), MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
+        return Err(TimelineError::at(src.as_bytes(), MAX_SOURCE_BYTES, 0, "the timeline is longer than 1 MiB (1048576 bytes)"));
     }
     let tl = Timeline {
         tempo: None,
@@ -135,20 +135,20 @@ pub fn parse(src: &str) -> Result<Timeline, Error> {
 }
 
 impl<'a> Parser<'a> {
-    fn error_at(&self, start: usize, message: &'static str, found: &str) -> Error {
-        Error::at(self.src.as_bytes(), start, found.len(), message)
+    fn error_at(&self, start: usize, message: &'static str, found: &str) -> TimelineError {
+        TimelineError::at(self.src.as_bytes(), start, found.len(), message)
     }
 
-    fn error(&self, t: &Token, message: &'static str) -> Error {
+    fn error(&self, t: &Token, message: &'static str) -> TimelineError {
         self.error_at(t.start, message, t.text)
     }
 
     /// An error about something missing after token `t`.
-    fn missing(&self, t: &Token, message: &'static str) -> Error {
+    fn missing(&self, t: &Token, message: &'static str) -> TimelineError {
         self.error_at(t.start + t.text.len() + t.quoted as usize * 2, message, "")
     }
 
-    fn tokenize(&self, line: &'a str) -> Result<List<Token<'a>, MAX_TOKENS>, Error> {
+    fn tokenize(&self, line: &'a str) -> Result<List<Token<'a>, MAX_TOKENS>, TimelineError> {
         let mut out = List::new();
         let bytes = line.as_bytes();
         let mut i = 0;
@@ -181,7 +181,7 @@ impl<'a> Parser<'a> {
         Ok(out)
     }
 
-    fn number(&self, t: &Token) -> Result<f32, Error> {
+    fn number(&self, t: &Token) -> Result<f32, TimelineError> {
         match decimal(t.text) {
             Some(v) if !t.quoted => Ok(v),
             _ => Err(self.error(t, "expected a number")),
@@ -189,7 +189,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A number in `range`.
-    fn number_in(&self, t: &Token, range: &Range) -> Result<f32, Error> {
+    fn number_in(&self, t: &Token, range: &Range) -> Result<f32, TimelineError> {
         let v = self.number(t)?;
         #[cfg(feature = "checks")]
         if !range.contains(v) {
@@ -200,7 +200,7 @@ impl<'a> Parser<'a> {
     }
 
     /// A time: seconds (`2.5` or `2.5s`), or with a tempo beats (`16b`) or bars (`4bar`).
-    fn time(&self, t: &Token) -> Result<f32, Error> {
+    fn time(&self, t: &Token) -> Result<f32, TimelineError> {
         // Beats per unit: 0 for seconds, 1 for beats, -1 for bars (of the tempo's length).
         let (digits, unit) = match (t.text.strip_suffix("bar"), t.text.strip_suffix('b'), t.text.strip_suffix('s')) {
             (Some(d), _, _) => (d, -1.0),
@@ -229,19 +229,19 @@ impl<'a> Parser<'a> {
     }
 
     /// The token after `i`, or an error about it missing.
-    fn next<'t>(&self, tokens: &'t [Token<'a>], i: usize, what: &'static str) -> Result<&'t Token<'a>, Error> {
+    fn next<'t>(&self, tokens: &'t [Token<'a>], i: usize, what: &'static str) -> Result<&'t Token<'a>, TimelineError> {
         tokens.get(i + 1).ok_or_else(|| self.missing(&tokens[i], what))
     }
 
     /// An error if the line goes on after `n` tokens.
-    fn end(&self, tokens: &[Token<'a>], n: usize) -> Result<(), Error> {
+    fn end(&self, tokens: &[Token<'a>], n: usize) -> Result<(), TimelineError> {
         match tokens.get(n) {
             Some(t) => Err(self.error(t, "unexpected extra word")),
             None => Ok(()),
         }
     }
 
-    fn command(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn command(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let head = &tokens[0];
         let in_shot = self.shot_entity.is_some();
         match head.text {
@@ -262,7 +262,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `bpm BEATS_PER_MINUTE [BEATS_PER_BAR]`, once, before the first shot.
-    fn bpm(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn bpm(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let head = &tokens[0];
         if !self.tl.shots.is_empty() || self.tl.tempo.is_some() {
             return Err(self.error(head, "one `bpm` line, before the first shot"));
@@ -285,7 +285,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `material NAME` before the shots: a definition.
-    fn define_material(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn define_material(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let name = self.next(tokens, 0, "expected a material name")?;
         self.end(tokens, 2)?;
         if self.tl.materials.iter().any(|m| self.tl.str(m.name) == name.text) {
@@ -298,7 +298,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `material NAME` inside a shot: animates a definition.
-    fn animate_material(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn animate_material(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let name = self.next(tokens, 0, "expected a material name")?;
         self.end(tokens, 2)?;
         let material = self.material(name)?;
@@ -306,7 +306,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `shot "NAME" START END`
-    fn shot(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn shot(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let head = &tokens[0];
         let name = self.next(tokens, 0, "expected a shot name")?;
         let start = self.time(self.next(tokens, 1, "expected the shot's start time")?)?;
@@ -330,7 +330,7 @@ impl<'a> Parser<'a> {
         Ok(())
     }
 
-    fn camera(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn camera(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         self.end(tokens, 1)?;
         if self.shot_entities().iter().any(|e| e.kind == Kind::Camera) {
             return Err(self.error(&tokens[0], "a shot has only one camera"));
@@ -338,7 +338,7 @@ impl<'a> Parser<'a> {
         self.entity(&tokens[0], Kind::Camera)
     }
 
-    fn light(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn light(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         self.end(tokens, 1)?;
         if self.shot_entities().iter().filter(|e| e.kind == Kind::Light).count() >= MAX_LIGHTS {
             return Err(self.error(&tokens[0], "too many lights in this shot (4 at most)"));
@@ -347,7 +347,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `sphere MATERIAL` or `plane MATERIAL`
-    fn object(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn object(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let head = &tokens[0];
         let material = self.material(self.next(tokens, 0, "expected a material name")?)?;
         self.end(tokens, 2)?;
@@ -360,7 +360,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `text "STRING" FROM TO`
-    fn text(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn text(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let text = self.next(tokens, 0, "expected the text in quotes")?;
         if !text.quoted {
             return Err(self.error(text, "expected the text in quotes"));
@@ -377,7 +377,7 @@ impl<'a> Parser<'a> {
     }
 
     /// `fade in SECONDS` or `fade out SECONDS`
-    fn fade(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn fade(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let which = self.next(tokens, 0, "expected `in` or `out`")?;
         let seconds = self.time(self.next(tokens, 1, "expected the fade's length in seconds")?)?;
         self.end(tokens, 3)?;
@@ -398,7 +398,7 @@ impl<'a> Parser<'a> {
     }
 
     /// Copies a name or text into the timeline's strings.
-    fn intern(&mut self, t: &Token) -> Result<Span, Error> {
+    fn intern(&mut self, t: &Token) -> Result<Span, TimelineError> {
         let start = self.tl.strings.len() as u32;
         for &b in t.text.as_bytes() {
             self.tl.strings.push(b).map_err(|_| self.error(t, "too much text in names and strings (4096 bytes at most)"))?;
@@ -406,11 +406,11 @@ impl<'a> Parser<'a> {
         Ok(Span { start, len: t.text.len() as u32 })
     }
 
-    fn material(&self, name: &Token) -> Result<u8, Error> {
+    fn material(&self, name: &Token) -> Result<u8, TimelineError> {
         self.tl.materials.iter().position(|m| self.tl.str(m.name) == name.text).map(|i| i as u8).ok_or_else(|| self.error(name, "unknown material"))
     }
 
-    fn push_entity(&mut self, at: &Token, kind: Kind) -> Result<usize, Error> {
+    fn push_entity(&mut self, at: &Token, kind: Kind) -> Result<usize, TimelineError> {
         let e = self.tl.entities.push(Entity { kind, first_track: 0, tracks: 0 }).map_err(|_| self.error(at, "too many blocks (256 at most)"))?;
         if let Some(shot) = self.tl.shots.last_mut() {
             shot.entities += 1;
@@ -418,14 +418,14 @@ impl<'a> Parser<'a> {
         Ok(e)
     }
 
-    fn entity(&mut self, at: &Token, kind: Kind) -> Result<(), Error> {
+    fn entity(&mut self, at: &Token, kind: Kind) -> Result<(), TimelineError> {
         let e = self.push_entity(at, kind)?;
         self.block = Block::Entity(e);
         Ok(())
     }
 
     /// `[at TIME] (NAME VALUES...)+ [ease NAME]`
-    fn properties(&mut self, tokens: &[Token<'a>]) -> Result<(), Error> {
+    fn properties(&mut self, tokens: &[Token<'a>]) -> Result<(), TimelineError> {
         let mut i = 0;
         let mut t = 0.0;
         if tokens[0].text == "at" {
@@ -465,7 +465,7 @@ impl<'a> Parser<'a> {
     }
 
     /// The values of property `prop` named at `tokens[i]`, each in its range.
-    fn values(&self, tokens: &[Token<'a>], i: usize, prop: &Info) -> Result<[f32; 3], Error> {
+    fn values(&self, tokens: &[Token<'a>], i: usize, prop: &Info) -> Result<[f32; 3], TimelineError> {
         let mut value = [0.0; 3];
         for k in 0..prop.arity as usize {
             let tok = tokens.get(i + 1 + k).ok_or_else(|| self.missing(&tokens[i + k], "expected a number"))?;
@@ -482,7 +482,7 @@ impl<'a> Parser<'a> {
 
     /// The block and definition of property `name`: the current block's, else
     /// the current shot's own.
-    fn lookup(&self, name: &Token) -> Result<(Block, Info), Error> {
+    fn lookup(&self, name: &Token) -> Result<(Block, Info), TimelineError> {
         let find = |b: Block| {
             match b {
                 Block::Top => None,
@@ -511,7 +511,7 @@ impl<'a> Parser<'a> {
         }
     }
 
-    fn key(&mut self, entity: usize, prop: Info, key: Key, at: &Token) -> Result<(), Error> {
+    fn key(&mut self, entity: usize, prop: Info, key: Key, at: &Token) -> Result<(), TimelineError> {
         let e = entity as u16;
         let track = match self.tracks.iter().position(|t| t.entity == e && t.prop.index == prop.index) {
             Some(i) => i,
@@ -530,7 +530,7 @@ impl<'a> Parser<'a> {
     /// the path between every two keys. Gathered by scans rather than sorted:
     /// a sort's code is several KB of the 64 KiB build, and the scans are at
     /// most tracks x keys at parse time.
-    fn finish(&mut self) -> Result<(), Error> {
+    fn finish(&mut self) -> Result<(), TimelineError> {
         for entity in 0..self.tl.entities.len() {
             for old in 0..self.tracks.len() {
                 let raw = self.tracks[old];
@@ -559,14 +559,14 @@ impl<'a> Parser<'a> {
     }
 
     #[cfg(not(feature = "checks"))]
-    fn check_path(&self, _: &[(u16, u16)], _: &Info) -> Result<(), Error> {
+    fn check_path(&self, _: &[(u16, u16)], _: &Info) -> Result<(), TimelineError> {
         Ok(())
     }
 
     /// Checks the path of one track, whose keys are the latest `order.len()`
     /// of the timeline (`order` holds their indices among the raw keys).
     #[cfg(feature = "checks")]
-    fn check_path(&self, order: &[(u16, u16)], prop: &Info) -> Result<(), Error> {
+    fn check_path(&self, order: &[(u16, u16)], prop: &Info) -> Result<(), TimelineError> {
         let keys = &self.tl.keys[self.tl.keys.len() - order.len()..];
         for (n, &(_, raw)) in order.iter().enumerate().skip(1) {
             if !segment_in_range(keys, n, &prop.range, prop.arity as usize) {
@@ -576,7 +576,7 @@ impl<'a> Parser<'a> {
                 } else {
                     "the spline overshoots the range of this property on the way to this key (add a key or ease it otherwise)"
                 };
-                return Err(Error::at(self.src.as_bytes(), at.start as usize, at.len as usize, message));
+                return Err(TimelineError::at(self.src.as_bytes(), at.start as usize, at.len as usize, message));
             }
         }
         Ok(())
