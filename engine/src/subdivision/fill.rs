@@ -4,7 +4,8 @@
 //! without the right and bottom edges, which the next square fills, so each
 //! pixel is written once.
 
-use super::refine::{Refiner, Square};
+use super::refine::Refiner;
+use super::scratch::Square;
 use crate::color::unpack;
 use crate::features::{checker_cell, checker_color, compose, resolve, Sample};
 use crate::simd::{Real, LANES};

@@ -21,10 +21,12 @@
 //! [`Settings`] also carries the knobs of cost against error ([`Spans`],
 //! [`Limits`]); [`LADDER`] orders measured combinations of them by error.
 //!
+//! - `band`: the bands of rows a frame is cut into;
 //! - `refine`: one block, level by level ([`render_band`] runs the blocks of a band);
 //! - `fill`: the flat, bilinear and textured fills;
 //! - `scratch`: the per-thread working memory.
 
+mod band;
 mod fill;
 mod refine;
 mod scratch;
@@ -32,11 +34,11 @@ mod scratch;
 mod tests;
 
 use crate::features::Sample;
-use crate::frame::Band;
 use crate::simd::Real;
 use crate::tracer::{Limits, Stats, Tracer};
 use crate::{InLanes, Isa};
 use refine::Refiner;
+pub use band::{Band, Bands};
 pub use scratch::Scratch;
 
 /// The thesis square size: its measured best balance of speed and detail.

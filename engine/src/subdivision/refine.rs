@@ -2,21 +2,11 @@
 //! square corners traced, then every square filled or split into four, the
 //! new corners of a level traced together, down to single pixels.
 
-use super::scratch::Scratch;
+use super::scratch::{Scratch, Square};
 use super::{classify, edge_agrees, mean_rgb, Fill, Settings, GRID, POINT_MARK};
 use crate::features::Sample;
 use crate::simd::Real;
 use crate::tracer::{Stats, Tracer};
-
-/// A square of the point grid, corners inclusive (narrower at the right and
-/// bottom edges of a frame whose size is not a multiple of the square size).
-#[derive(Clone, Copy, Debug, Default)]
-pub(super) struct Square {
-    pub(super) x0: u8,
-    pub(super) y0: u8,
-    pub(super) x1: u8,
-    pub(super) y1: u8,
-}
 
 /// Corner coordinates along one axis of a block: multiples of the square size,
 /// and the block's last point.

@@ -2,9 +2,18 @@
 //! block, which points are traced, and the lists of squares and points each
 //! level works through.
 
-use super::refine::Square;
 use super::GRID;
 use crate::features::Sample;
+
+/// A square of the point grid, corners inclusive (narrower at the right and
+/// bottom edges of a frame whose size is not a multiple of the square size).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Square {
+    pub(super) x0: u8,
+    pub(super) y0: u8,
+    pub(super) x1: u8,
+    pub(super) y1: u8,
+}
 
 /// Per-thread working memory for [`super::render_band`]; allocate once, reuse.
 pub struct Scratch {
