@@ -9,7 +9,8 @@
 //!
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
 //! span), `fN` (soft span), `wX` (ray weight), `dN` (depth cap), `kX` (hard
-//! features of paths weaker than X soft), `xS`
+//! features of paths weaker than X soft), `lX` (paths weaker than X in the
+//! weak layer of the layered fill), `xS`
 //! (scale), `qN` (rung N of the engine's ladder) or `default`.
 
 use raytro::engine::frame::Frame;
@@ -39,6 +40,7 @@ fn parse(spec: &str) -> Result<Config, String> {
             "w" => c.settings.limits.min_weight = real()?,
             "d" => c.settings.limits.max_depth = int()?,
             "k" => c.settings.limits.soft_below = real()?,
+            "l" => c.settings.limits.weak_below = real()?,
             "x" => c.scale = real()?,
             "q" => {
                 let q = LADDER.get(int()? as usize).ok_or_else(bad)?;
@@ -55,6 +57,7 @@ struct Meter {
     ratio: Vec<f64>,
     psnr: Vec<f64>,
     points: u64,
+    rays: u64,
     glass: Vec<bool>,
 }
 
@@ -90,7 +93,7 @@ fn main() -> Result<(), String> {
     let timeline = intro::builtin();
     let song = raytro::audio::builtin();
     let times: Vec<f32> = (0..timeline.duration().floor() as u32).step_by(step).map(|s| s as f32 + 0.5).filter(|t| (from..=to).contains(t)).collect();
-    let mut meters: Vec<Meter> = configs.iter().map(|_| Meter { ms: vec![], ratio: vec![], psnr: vec![], points: 0, glass: vec![] }).collect();
+    let mut meters: Vec<Meter> = configs.iter().map(|_| Meter { ms: vec![], ratio: vec![], psnr: vec![], points: 0, rays: 0, glass: vec![] }).collect();
     let mut reference = vec![0u32; (w * h) as usize];
     let mut shown = reference.clone();
     let mut inner = reference.clone();
@@ -107,6 +110,7 @@ fn main() -> Result<(), String> {
                 render::upscale(&inner[..(iw * ih) as usize], iw, ih, &mut shown, w, h);
                 best[i] = best[i].min(start.elapsed().as_secs_f64() * 1e3);
                 meters[i].points += stats.points;
+                meters[i].rays += stats.rays();
             }
         }
         // The error outside the timed loop: a frame is a pure function of t.
@@ -126,8 +130,8 @@ fn main() -> Result<(), String> {
     }
     eprintln!();
     println!("{w}x{h}, {} moments (every {step} s from 0.5), best of {repeats} side by side", times.len());
-    println!("{:<24} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
-        "config", "mean ms", "med ms", "p95 ms", "A/B mn", "A/B md", "glassAB", "pts/px", "PSNR mn", "worst", "glassdB");
+    println!("{:<24} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7} {:>7}",
+        "config", "mean ms", "med ms", "p95 ms", "A/B mn", "A/B md", "glassAB", "pts/px", "rays/px", "PSNR mn", "worst", "glassdB");
     let base_mean: f64 = meters[0].ms.iter().sum::<f64>();
     let base_glass: f64 = meters[0].ms.iter().zip(&meters[0].glass).filter(|(_, g)| **g).map(|(m, _)| m).sum();
     for (c, m) in configs.iter().zip(&meters) {
@@ -135,10 +139,11 @@ fn main() -> Result<(), String> {
         let glass: f64 = m.ms.iter().zip(&m.glass).filter(|(_, g)| **g).map(|(x, _)| x).sum();
         let glass_psnr: Vec<f64> = m.psnr.iter().zip(&m.glass).filter(|(_, g)| **g).map(|(x, _)| *x).collect();
         let (iw, ih) = internal_size(w, h, c.scale);
-        println!("{:<24} {:>7.2} {:>7.2} {:>7.2} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.2} {:>7.2} {:>7.2}",
+        let per_px = |k: u64| k as f64 / (n * repeats as f64 * (iw * ih) as f64);
+        println!("{:<24} {:>7.2} {:>7.2} {:>7.2} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.3} {:>7.2} {:>7.2} {:>7.2}",
             c.name, m.ms.iter().sum::<f64>() / n, percentile(&m.ms, 0.5), percentile(&m.ms, 0.95),
             m.ms.iter().sum::<f64>() / base_mean, percentile(&m.ratio, 0.5), glass / base_glass,
-            m.points as f64 / (n * repeats as f64 * (iw * ih) as f64),
+            per_px(m.points), per_px(m.rays),
             m.psnr.iter().sum::<f64>() / n, m.psnr.iter().cloned().fold(f64::INFINITY, f64::min),
             glass_psnr.iter().sum::<f64>() / glass_psnr.len().max(1) as f64);
     }

@@ -60,6 +60,10 @@ pub struct Sample {
     /// interpolated in screen space they are exact for planes.
     pub texture_q: [f32; 3],
     pub texture_w: f32,
+    /// The part of the linear colour (included in `rest`) from the weak
+    /// layer of the ray tree (see [`crate::tracer::Limits::weak_below`]):
+    /// traced at a square's level-0 corners, interpolated between them.
+    pub weak: [f32; 3],
 }
 
 /// Kind of a ray-tree node, mixed into the id hash.
@@ -260,13 +264,14 @@ impl<R: Real> Trail<R> {
     }
 
     /// The samples of the first `out.len()` lanes; `color` is their total
-    /// linear colour, `rgb` its encoding.
+    /// linear colour, `rgb` its encoding, `weak` the weak layer's part of it.
     #[inline(always)]
-    pub(crate) fn samples(&self, rgb: &[u32; LANES], color: V3<R>, out: &mut [Sample]) {
+    pub(crate) fn samples(&self, rgb: &[u32; LANES], color: V3<R>, weak: V3<R>, out: &mut [Sample]) {
         // The inverse of `compose`.
         let rest = color - self.base.mul_v(self.base_factor);
         let arrays = |v: V3<R>| [v.x.to_array(), v.y.to_array(), v.z.to_array()];
         let (factor, rest, q, w) = (arrays(self.base_factor), arrays(rest), arrays(self.texture_q), self.texture_w.to_array());
+        let weak = arrays(weak);
         let bits = |v: R| v.to_array().map(f32::to_bits);
         let (ids, lights, cell, detail, soft) = (bits(self.ids), bits(self.lights), bits(self.cell), bits(self.detail), bits(self.soft));
         for (i, s) in out.iter_mut().enumerate() {
@@ -282,6 +287,7 @@ impl<R: Real> Trail<R> {
                 rest: [rest[0][i], rest[1][i], rest[2][i]],
                 texture_q: [q[0][i], q[1][i], q[2][i]],
                 texture_w: w[i],
+                weak: [weak[0][i], weak[1][i], weak[2][i]],
             };
         }
     }

@@ -200,7 +200,7 @@ impl Quality {
 /// A rung of [`LADDER`] at square 8: hard and soft spans, then the ray
 /// weight limit, depth cap and weakest path with hard features.
 const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32) -> Quality {
-    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below } }
+    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below: 0.0 } }
 }
 
 /// Rungs from the least error (rung 0, today's default) to the cheapest, all

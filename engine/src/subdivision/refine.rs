@@ -6,7 +6,7 @@ use super::scratch::{Scratch, Square};
 use super::{classify, edge_agrees, mean_rgb, Fill, Settings, GRID, POINT_MARK};
 use crate::features::Sample;
 use crate::simd::Real;
-use crate::tracer::{Stats, Tracer};
+use crate::tracer::{Layer, Stats, Tracer};
 
 /// Corner coordinates along one axis of a block: multiples of the square size,
 /// and the block's last point.
@@ -56,9 +56,14 @@ impl Refiner<'_> {
             }
         }
         // Trace a level's points, then fill or split its squares, until every
-        // square is filled or down to pixels.
+        // square is filled or down to pixels. With a weak layer, the points
+        // after level 0 trace the strong layer only.
+        let layered = self.tracer.limits().weak_below > 0.0 && square > 1;
+        let mut level0 = true;
         loop {
-            self.trace::<R>(s, n_todo, stats);
+            let grid = (!level0 && layered).then_some(Grid { square, w: grid_w, h: grid_h });
+            self.trace::<R>(s, n_todo, grid, stats);
+            level0 = false;
             if n_squares == 0 {
                 break;
             }
@@ -153,9 +158,12 @@ impl Refiner<'_> {
         }
     }
 
-    /// Traces the `n` grid points queued in `s.todo` and stores their samples.
+    /// Traces the `n` grid points queued in `s.todo` and stores their
+    /// samples: their whole ray trees, or with `grid` (a refinement level
+    /// of a layered fill) their strong layer, the weak one taken bilinearly
+    /// from the level-0 corners of the square of `grid` that holds them.
     #[inline(always)]
-    fn trace<R: Real>(&self, s: &mut Scratch, n: usize, stats: &mut Stats) {
+    fn trace<R: Real>(&self, s: &mut Scratch, n: usize, grid: Option<Grid>, stats: &mut Stats) {
         if n == 0 {
             return;
         }
@@ -163,9 +171,49 @@ impl Refiner<'_> {
             let (gx, gy) = (i as usize % GRID, i as usize / GRID);
             *p = ((self.x as usize + gx) as u16, (self.y as usize + gy) as u16);
         }
-        self.tracer.trace_in::<R>(&s.points[..n], &mut s.traced[..n], stats);
+        let layer = match grid {
+            None => Layer::Full,
+            Some(g) => {
+                for (weak, &i) in s.weak[..n].iter_mut().zip(&s.todo[..n]) {
+                    *weak = g.weak_at(&s.samples, i as usize % GRID, i as usize / GRID);
+                }
+                Layer::Strong(&s.weak[..n])
+            }
+        };
+        self.tracer.trace_in::<R>(&s.points[..n], layer, &mut s.traced[..n], stats);
         for (&i, t) in s.todo[..n].iter().zip(&s.traced[..n]) {
             s.samples[i as usize] = *t;
         }
+    }
+}
+
+/// The level-0 squares of a block of `w × h` grid steps, `square` pixels a side.
+#[derive(Clone, Copy)]
+struct Grid {
+    square: usize,
+    w: usize,
+    h: usize,
+}
+
+impl Grid {
+    /// The corners `(a, b)` of the square holding grid coordinate `g` along an
+    /// axis `extent` steps long, and `g`'s place between them, 0 to 1. A
+    /// coordinate on a corner belongs to the square it starts (the last one
+    /// at the block's end); either square gives it the same weights there.
+    fn between(&self, g: usize, extent: usize) -> (usize, usize, f32) {
+        let i = if extent == 0 { 0 } else { (g / self.square).min((extent - 1) / self.square) };
+        let (a, b) = (i * self.square, (i * self.square + self.square).min(extent));
+        (a, b, if b > a { (g - a) as f32 / (b - a) as f32 } else { 0.0 })
+    }
+
+    /// The weak layer's colour at grid point `(gx, gy)`: bilinear between the
+    /// level-0 corners of its square in `samples`.
+    fn weak_at(&self, samples: &[Sample], gx: usize, gy: usize) -> [f32; 3] {
+        let ((x0, x1, fx), (y0, y1, fy)) = (self.between(gx, self.w), self.between(gy, self.h));
+        let at = |x: usize, y: usize| samples[y * GRID + x].weak;
+        let c = [at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1)];
+        // `a (1 - f) + b f` is exactly `a` at 0 and `b` at 1.
+        let lerp = |a: f32, b: f32, f: f32| a * (1.0 - f) + b * f;
+        core::array::from_fn(|k| lerp(lerp(c[0][k], c[1][k], fx), lerp(c[2][k], c[3][k], fx), fy))
     }
 }

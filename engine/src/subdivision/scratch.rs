@@ -27,6 +27,8 @@ pub struct Scratch {
     pub(super) todo: [u16; GRID * GRID],
     pub(super) points: [(u16, u16); GRID * GRID],
     pub(super) traced: [Sample; GRID * GRID],
+    /// The weak layer's colour given to the points waiting in `todo`.
+    pub(super) weak: [[f32; 3]; GRID * GRID],
     /// Every grid index traced for the current block (including the carried
     /// column), for the final pass.
     done: [u16; GRID * GRID],
@@ -52,6 +54,7 @@ impl Scratch {
             n_done: 0,
             points: [(0, 0); GRID * GRID],
             traced: [Sample::default(); GRID * GRID],
+            weak: [[0.0; 3]; GRID * GRID],
         }
     }
 

@@ -129,6 +129,7 @@ fn each_knob_trades_work_for_bounded_error() {
         ("ray weight 0.05", limits(Limits { min_weight: 0.05, ..d.limits }), 35.0),
         ("depth 3", limits(Limits { max_depth: 3, ..d.limits }), 25.0),
         ("weak paths soft", limits(Limits { soft_below: 0.3, ..d.limits }), 40.0),
+        ("weak layer 0.5", limits(Limits { weak_below: 0.5, ..d.limits }), 35.0),
     ];
     for (name, settings, floor) in cases {
         let (image, s) = render_with(&frame, settings);
@@ -220,4 +221,20 @@ fn corners_are_traced_once_within_a_band() {
     let frame = Frame::new(&empty, &[], 200, 64);
     let (_, stats) = render(&frame, 8, Rule::Thesis);
     assert_eq!(stats.points, 26 * (5 + 5));
+}
+
+#[test]
+fn a_weak_layer_no_traced_path_falls_into_changes_no_pixel_at_odd_sizes() {
+    // Paths at or under `min_weight` are never traced: the layered fill's
+    // strong-only points and interpolated weak colour must then give the
+    // frame of the whole trees, at every square size and frame edge.
+    for square in [2, 3, 8, 16, 64] {
+        for (w, h) in [(1, 17), (17, 1), (37, 23), (65, 65), (129, 67)] {
+            let frame = thesis_frame(w, h);
+            let d = Settings { square, ..Settings::default() };
+            let layered = Settings { limits: Limits { weak_below: d.limits.min_weight, ..d.limits }, ..d };
+            let ((a, sa), (b, sb)) = (render_with(&frame, d), render_with(&frame, layered));
+            assert!(a == b && sa == sb, "square {square}, {w}x{h}: the layered path changed the frame");
+        }
+    }
 }

@@ -53,11 +53,18 @@ pub struct Limits {
     /// texture cell, opaque shadows) count as soft for the improved rule; 0
     /// keeps all hard.
     pub soft_below: f32,
+    /// Path weight θ below which a branch belongs to the weak layer of the
+    /// layered fill: traced only at the squares' level-0 corners, its colour
+    /// kept apart ([`Sample::weak`]) and its features in no signature; the
+    /// points that refine a square trace only the strong layer and take the
+    /// weak one bilinearly from the square's corners. 0 traces every point
+    /// in full.
+    pub weak_below: f32,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_depth: MAX_DEPTH, min_weight: MIN_RAY_WEIGHT, soft_below: 0.0 }
+        Limits { max_depth: MAX_DEPTH, min_weight: MIN_RAY_WEIGHT, soft_below: 0.0, weak_below: 0.0 }
     }
 }
 /// A lit point has light state 2 when that light's specular term adds more
@@ -133,6 +140,16 @@ struct Node<R: Real> {
     kind: RayKind,
 }
 
+/// Which layers of a point's ray tree are traced (see [`Limits::weak_below`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Layer<'a> {
+    /// The whole tree; the weak layer's colour is also kept apart.
+    Full,
+    /// The strong layer only, with the weak layer's linear colour given per
+    /// point (the points' order), added before encoding.
+    Strong(&'a [[f32; 3]]),
+}
+
 /// Largest stack a depth-first walk needs: each level leaves at most one
 /// sibling waiting.
 const STACK: usize = MAX_DEPTH as usize + 2;
@@ -140,17 +157,22 @@ const STACK: usize = MAX_DEPTH as usize + 2;
 impl Tracer {
     /// Traces the centres of pixels `points` into `out` (same length) in the
     /// lanes `R` that [`crate::Isa::run`] picked, with the signatures the
-    /// subdivision compares. The result is the same for every `R`.
+    /// subdivision compares, tracing the ray trees' `layer`. The result is
+    /// the same for every `R`.
     #[inline(always)]
-    pub(crate) fn trace_in<R: Real>(&self, points: &[(u16, u16)], out: &mut [Sample], stats: &mut Stats) {
+    pub(crate) fn trace_in<R: Real>(&self, points: &[(u16, u16)], layer: Layer<'_>, out: &mut [Sample], stats: &mut Stats) {
         debug_assert_eq!(points.len(), out.len());
-        for (p, o) in points.chunks(LANES).zip(out.chunks_mut(LANES)) {
+        for (k, (p, o)) in points.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
             // A short last packet repeats its last point in the spare lanes.
-            let lane = |i: usize| p[i.min(p.len() - 1)];
-            let px = core::array::from_fn(|i| lane(i).0 as f32);
-            let py = core::array::from_fn(|i| lane(i).1 as f32);
-            let (rgb, color, trail) = self.trace_lanes::<R, true>(px, py, o.len(), stats);
-            trail.samples(&rgb, color, o);
+            let lane = |i: usize| i.min(p.len() - 1);
+            let px = core::array::from_fn(|i| p[lane(i)].0 as f32);
+            let py = core::array::from_fn(|i| p[lane(i)].1 as f32);
+            let weak_given = match layer {
+                Layer::Full => None,
+                Layer::Strong(weak) => Some(V3::gather(|i| Vec3::from_array(weak[k * LANES + lane(i)]))),
+            };
+            let (rgb, color, weak, trail) = self.trace_lanes::<R, true>(px, py, o.len(), weak_given, stats);
+            trail.samples(&rgb, color, weak, o);
         }
     }
 
@@ -163,7 +185,7 @@ impl Tracer {
         for (k, o) in out.chunks_mut(LANES).enumerate() {
             let x = k * LANES;
             let px = core::array::from_fn(|i| (x + i.min(o.len() - 1)) as f32);
-            let (rgb, _, _) = self.trace_lanes::<R, false>(px, py, o.len(), stats);
+            let (rgb, _, _, _) = self.trace_lanes::<R, false>(px, py, o.len(), None, stats);
             match <&mut [u32; LANES]>::try_from(&mut *o) {
                 Ok(full) => *full = rgb,
                 Err(_) => o.copy_from_slice(&rgb[..o.len()]),
@@ -197,9 +219,9 @@ impl Tracer {
     pub fn trace_ray(&self, origin: Vec3, dir: Vec3) -> (Vec3, Sample, Stats) {
         let mut stats = Stats { points: 1, ..Stats::default() };
         let ray = Ray { origin: V3::<Portable>::splat(origin), dir: V3::splat(dir.normalize_or_zero()) };
-        let (color, trail) = self.trace_tree::<Portable, true>(ray, EVERYWHERE, &mut stats);
+        let (color, weak, trail) = self.trace_tree::<Portable, true>(ray, EVERYWHERE, false, &mut stats);
         let mut sample = [Sample::default()];
-        trail.samples(&resolve_packed(color, self.fade), color, &mut sample);
+        trail.samples(&resolve_packed(color, self.fade), color, weak, &mut sample);
         // All eight lanes traced the same ray: keep one lane's counts.
         let per_lane = |n: u64| n / LANES as u64;
         let stats = Stats { shadow: per_lane(stats.shadow), reflected: per_lane(stats.reflected), refracted: per_lane(stats.refracted), ..stats };
@@ -207,27 +229,35 @@ impl Tracer {
     }
 
     /// Traces one packet through the centres of pixels `(px[i], py[i])`: the
-    /// encoded and the linear colour of every lane, and its trail. The first
-    /// `n` lanes count as points; callers repeat a valid point in the rest.
+    /// encoded and the linear colour of every lane, its weak layer's colour
+    /// and its trail. With `weak_given`, only the strong layer is traced and
+    /// that weak colour is added. The first `n` lanes count as points;
+    /// callers repeat a valid point in the rest.
     #[inline(always)]
-    fn trace_lanes<R: Real, const SIG: bool>(&self, px: [f32; LANES], py: [f32; LANES], n: usize, stats: &mut Stats) -> ([u32; LANES], V3<R>, Trail<R>) {
+    fn trace_lanes<R: Real, const SIG: bool>(&self, px: [f32; LANES], py: [f32; LANES], n: usize, weak_given: Option<V3<R>>, stats: &mut Stats) -> ([u32; LANES], V3<R>, V3<R>, Trail<R>) {
         debug_assert!(n <= LANES);
         stats.points += n as u64;
         let ray = self.camera.rays(R::from_array(px), R::from_array(py));
         let pixels = [min_lane(px), min_lane(py), max_lane(px), max_lane(py)];
-        let (color, trail) = self.trace_tree::<R, SIG>(ray, pixels, stats);
+        let (color, weak, trail) = self.trace_tree::<R, SIG>(ray, pixels, weak_given.is_some(), stats);
+        let (color, weak) = match weak_given {
+            Some(given) => (color + given, given),
+            None => (color, weak),
+        };
         let inf = R::splat(f32::INFINITY);
         let finite = color.x.abs().lt(inf) & color.y.abs().lt(inf) & color.z.abs().lt(inf);
         stats.non_finite += ((!finite).bits() & ((1 << n) - 1)).count_ones() as u64;
-        (resolve_packed(color, self.fade), color, trail)
+        (resolve_packed(color, self.fade), color, weak, trail)
     }
 
-    /// Walks the ray tree of a packet depth first: linear colour, and (when
-    /// `SIG`, for the subdivision) the trail of each lane.
+    /// Walks the ray tree of a packet depth first (its strong layer only
+    /// when `strong_only`): linear colour, the part of it from the weak
+    /// layer, and (when `SIG`, for the subdivision) the trail of each lane.
     #[inline(always)]
-    fn trace_tree<R: Real, const SIG: bool>(&self, ray: Ray<R>, pixels: [f32; 4], stats: &mut Stats) -> (V3<R>, Trail<R>) {
+    fn trace_tree<R: Real, const SIG: bool>(&self, ray: Ray<R>, pixels: [f32; 4], strong_only: bool, stats: &mut Stats) -> (V3<R>, V3<R>, Trail<R>) {
         let all = R::splat(0.0).eq(R::splat(0.0));
         let mut color = V3::<R>::zero();
+        let mut weak = V3::<R>::zero();
         let mut trail = Trail::new();
         // Refracted children wait on the stack; the reflected one, visited
         // first, is walked straight away without the round trip through it.
@@ -235,7 +265,7 @@ impl Tracer {
         let mut top = 0;
         let mut next = Some(Node { ray, active: all, weight: R::splat(1.0), depth: 0, kind: RayKind::Primary });
         while let Some(node) = next {
-            let [refracted, reflected] = self.shade::<R, SIG>(&node, &pixels, &mut color, &mut trail, stats);
+            let [refracted, reflected] = self.shade::<R, SIG>(&node, &pixels, strong_only, [&mut color, &mut weak], &mut trail, stats);
             next = match (refracted, reflected) {
                 (Some(refracted), Some(reflected)) => {
                     debug_assert!(top < STACK);
@@ -251,7 +281,7 @@ impl Tracer {
                 (None, None) => None,
             };
         }
-        (color, trail)
+        (color, weak, trail)
     }
 }
 

@@ -70,24 +70,31 @@ struct Lighting<R: Real> {
 }
 
 impl Tracer {
-    /// Shades one ray-tree node into `color` (and, when `SIG`, `trail`) and
-    /// returns its refracted and reflected children.
+    /// Shades one ray-tree node into `color` (the part of it from the weak
+    /// layer also into `weak`; and, when `SIG`, `trail`) and returns its
+    /// refracted and reflected children (only strong ones when `strong_only`).
     #[inline(always)]
-    pub(super) fn shade<R: Real, const SIG: bool>(&self, node: &Node<R>, pixels: &[f32; 4], color: &mut V3<R>, trail: &mut Trail<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn shade<R: Real, const SIG: bool>(&self, node: &Node<R>, pixels: &[f32; 4], strong_only: bool, [color, weak_color]: [&mut V3<R>; 2], trail: &mut Trail<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
         let ray = &node.ray;
         let (t, id) = self.closest_hit(ray, (node.kind == RayKind::Primary).then_some(pixels));
         // Ids are small integers held in float lanes; converted in the vector.
         let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
         let weight = R::select(node.active, node.weight, R::splat(0.0));
-        // Paths weaker than `soft_below` keep their features soft (a cheaper rung).
-        let weak = if self.limits.soft_below > 0.0 { node.active & weight.lt(R::splat(self.limits.soft_below)) } else { R::splat(1.0).lt(R::splat(0.0)) };
+        let none = R::splat(1.0).lt(R::splat(0.0));
+        let below = |limit: f32| if limit > 0.0 { node.active & weight.lt(R::splat(limit)) } else { none };
+        // Paths weaker than `soft_below` keep their features soft (a cheaper
+        // rung); those of the weak layer go into no signature.
+        let weak = below(self.limits.soft_below);
+        let layered = below(self.limits.weak_below);
+        let signed = node.active & !layered;
         if SIG {
-            trail.visit(node.active, weak, id, node.kind);
+            trail.visit(signed, weak, id, node.kind);
         }
         let surface = node.active & id.lt(R::splat(light_id(0) as f32));
         let local = self.sky_and_lights(ray, id, &id_lanes);
         if !surface.any() {
-            *color = *color + local * weight;
+            add_color(color, weak_color, local * weight, layered);
             return [None, None];
         }
         let hit = self.surface_at(ray, t, id, id_lanes, surface);
@@ -95,18 +102,19 @@ impl Tracer {
         let outward = offset_origin(hit.p, hit.n, hit.error);
         let lit = self.lighting::<R, SIG>(ray, &hit, outward, stats);
         let local = V3::select(surface, hit.base.mul_v(lit.base_factor) + lit.specular, local);
-        *color = *color + local * weight;
+        add_color(color, weak_color, local * weight, layered);
         if SIG {
             if node.kind == RayKind::Primary {
                 let depth = t * ray.dir.dot(V3::splat(self.camera.basis.forward));
                 trail.keep_primary(surface, hit.base, lit.base_factor, hit.local_p, depth, id_lanes);
             }
-            trail.add_features(surface, weak & surface, node.kind, hit.cells, hit.textured, &lit.bits);
+            trail.add_features(surface & signed, weak & surface, node.kind, hit.cells, hit.textured, &lit.bits);
         }
         if node.depth >= self.limits.max_depth {
             return [None, None];
         }
-        self.children(node, &hit, id, weight, outward, stats)
+        let min_weight = if strong_only { self.limits.min_weight.max(self.limits.weak_below) } else { self.limits.min_weight };
+        self.children(node, &hit, id, weight, min_weight, outward, stats)
     }
 
     /// The colour of lanes that hit no surface: the sky, from `background`
@@ -242,9 +250,10 @@ impl Tracer {
     }
 
     /// The refracted and reflected children of `node` at `hit`, while their
-    /// path weight stays above the limit ([`MIN_RAY_WEIGHT`](super::MIN_RAY_WEIGHT) by default).
+    /// path weight stays above `min_weight` ([`MIN_RAY_WEIGHT`](super::MIN_RAY_WEIGHT) by default).
     #[inline(always)]
-    fn children<R: Real>(&self, node: &Node<R>, hit: &Hit<'_, R>, id: R, weight: R, outward: V3<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
+    #[allow(clippy::too_many_arguments)]
+    fn children<R: Real>(&self, node: &Node<R>, hit: &Hit<'_, R>, id: R, weight: R, min_weight: f32, outward: V3<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
         let zero = R::splat(0.0);
         let (ray, surface, n) = (&node.ray, hit.surface, hit.n);
         let reflection = hit.lanes.scalar::<R>(|s| s.reflection);
@@ -258,7 +267,7 @@ impl Tracer {
         let (refracted, total_internal) = super::refract(ray.dir, n, n1 / n2);
         let total_internal = total_internal & hit.is_sphere;
         let mirror_weight = reflection + R::select(refracts & total_internal, refraction, zero);
-        let min_weight = R::splat(self.limits.min_weight);
+        let min_weight = R::splat(min_weight);
         let mut children = [None, None];
 
         let w_t = weight * refraction;
@@ -277,5 +286,15 @@ impl Tracer {
             children[1] = Some(Node { ray, active: m_r, weight: w_r, depth: node.depth + 1, kind: RayKind::Reflected });
         }
         children
+    }
+}
+
+/// Adds a node's weighted colour `c` to the point's `color`, and on the
+/// `layered` lanes (its weak layer) to `weak` too.
+#[inline(always)]
+fn add_color<R: Real>(color: &mut V3<R>, weak: &mut V3<R>, c: V3<R>, layered: R::M) {
+    *color = *color + c;
+    if layered.any() {
+        *weak = *weak + V3::select(layered, c, V3::zero());
     }
 }

@@ -286,3 +286,32 @@ fn highlight_cosines_match_the_threshold() {
     assert_approx_eq!(near, angle.cos(), 1e-5);
     assert_eq!(highlight_cosines(0.0, 30.0), (2.0, 2.0), "no specular, no highlight");
 }
+
+#[test]
+fn the_weak_layer_keeps_the_colour_of_weak_paths_apart_and_out_of_the_signatures() {
+    let wall = |x: f32| Shape::Plane { center: Vec3::new(x, 0.0, 0.0), normal: Vec3::X, size: Vec2::splat(100.0) };
+    let checker = Material { texture: Texture::Checker { scale: 0.5 }, ..matte() };
+    let s = scene(&[(sphere(Vec3::ZERO, 1.0), glass(1.5)), (wall(-3.0), checker)], &[light(Vec3::new(0.0, 5.0, 0.0))]);
+    let t = Tracer::new(&s, 8, 8);
+    let (eye, dir) = (Vec3::new(3.0, 0.1, 0.2), -Vec3::X);
+    let traced = |limits: Limits| t.with_limits(limits).trace_ray(eye, dir);
+    let (full_color, full, full_stats) = traced(Limits::default());
+    let (primary_color, primary, _) = traced(Limits { max_depth: 0, ..Limits::default() });
+    // The refracted paths have weight 0.9 and less: all weak under 0.95.
+    let (color, layered, stats) = traced(Limits { weak_below: 0.95, ..Limits::default() });
+    assert_eq!((color, layered.rgb, stats), (full_color, full.rgb, full_stats), "the whole tree is traced, the colour is the same");
+    assert_vec_approx(Vec3::from_array(layered.weak), full_color - primary_color, 1e-6);
+    assert_eq!(full.weak, [0.0; 3], "no weak layer by default");
+    let key = |s: &Sample| (s.ids, s.detail, s.soft, s.lights, s.cell);
+    assert_eq!(key(&layered), key(&primary), "only the primary hit is in the signatures");
+    assert_ne!(key(&full), key(&primary), "the paths through the glass are in them by default");
+    let (_, half, _) = traced(Limits { weak_below: 0.5, ..Limits::default() });
+    assert_eq!((key(&half), half.weak), (key(&full), [0.0; 3]), "a path of weight 0.9 is not weak under 0.5");
+    // The strong layer alone: the weak branches are not traced.
+    let layered_tracer = t.with_limits(Limits { weak_below: 0.95, ..Limits::default() });
+    let ray = Ray { origin: V3::<Portable>::splat(eye), dir: V3::splat(dir) };
+    let mut strong_stats = Stats::default();
+    let (strong, weak, _) = layered_tracer.trace_tree::<Portable, true>(ray, EVERYWHERE, true, &mut strong_stats);
+    assert_eq!((strong_stats.refracted, strong_stats.reflected), (0, 0), "no weak branch is traced");
+    assert_eq!((strong.lane(0), weak.lane(0)), (primary_color, Vec3::ZERO));
+}
