@@ -3,13 +3,15 @@
 //! compared, frame by frame, with the per-pixel reference of the same moment,
 //! in the same run; the configurations take turns render by render. Writes
 //! `docs/bench/`: a Markdown table, a CSV and an SVG chart of time against
-//! error. First, the synthesiser's real-time factor: the whole built-in
-//! song rendered on one core.
+//! error. Besides the rules at every square size, square 8 is measured at
+//! the rungs of the quality ladder listed in [`RUNGS`], each a row of its
+//! own. The goals are ratios measured in the same run. First, the
+//! synthesiser's real-time factor: the whole built-in song rendered on one core.
 
 use crate::engine::fixed::List;
 use crate::engine::frame::Frame;
 use crate::engine::scene::Scene;
-use crate::engine::subdivision::{Rule, Settings};
+use crate::engine::subdivision::{Rule, Settings, DEFAULT_SQUARE, LADDER};
 use crate::engine::timeline::{Text, Timeline, MAX_TEXTS};
 use crate::engine::tracer::Stats;
 use crate::engine::Isa;
@@ -38,6 +40,8 @@ pub struct Row {
     pub square: u32,
     /// None for the per-pixel reference.
     pub rule: Option<Rule>,
+    /// The rung of the quality ladder, for the rows of [`RUNGS`].
+    pub rung: Option<u32>,
     pub frames: usize,
     pub median_ms: f64,
     pub p95_ms: f64,
@@ -60,6 +64,9 @@ pub struct Options {
 const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
+/// Rungs of the ladder also measured at square 8 (rung 0 is the improved
+/// rule's row): those the player's governor steps through most.
+const RUNGS: [u32; 3] = [4, 8, 9];
 
 /// The scene and texts of `config` at `t`.
 type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
@@ -100,6 +107,7 @@ pub fn flip(_: &[u32], _: &[u32], _: u32, _: u32) -> f64 {
 /// when None) as its moments are rendered.
 struct Tally {
     settings: Option<Settings>,
+    rung: Option<u32>,
     times: Vec<f64>,
     stats: Stats,
     total_s: f64,
@@ -112,7 +120,7 @@ struct Tally {
 
 impl Tally {
     fn new(settings: Option<Settings>) -> Tally {
-        Tally { settings, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
+        Tally { settings, rung: None, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
     }
 
     /// Times one render of `(scene, texts)` (from `Frame::new` on) into
@@ -153,6 +161,7 @@ impl Tally {
             height: h,
             square: self.settings.map_or(1, |s| s.square),
             rule: self.settings.map(|s| s.rule),
+            rung: self.rung,
             frames: self.times.len(),
             median_ms: percentile(&self.times, 0.5),
             p95_ms: percentile(&self.times, 0.95),
@@ -246,6 +255,12 @@ pub fn run(options: &Options) -> Result<(), String> {
             } else {
                 tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
             }
+            if square == DEFAULT_SQUARE && !config.thesis {
+                for rung in RUNGS {
+                    let settings = LADDER[rung as usize].apply(&Settings::default());
+                    tallies.push(Tally { rung: Some(rung), ..Tally::new(Some(settings)) });
+                }
+            }
         }
         // Render by render, every configuration in turn: the machine's speed
         // drifts over a run, and this way each configuration sees the same
@@ -289,11 +304,13 @@ pub fn run(options: &Options) -> Result<(), String> {
     Ok(())
 }
 
-fn rule_name(rule: Option<Rule>) -> &'static str {
-    match rule {
-        None => "reference",
-        Some(Rule::Thesis) => "thesis",
-        Some(Rule::Improved) => "improved",
+/// The rule column: the rule, or the ladder rung (one word, for scripts).
+fn rule_name(r: &Row) -> String {
+    match (r.rung, r.rule) {
+        (Some(rung), _) => format!("rung{rung}"),
+        (None, None) => "reference".into(),
+        (None, Some(Rule::Thesis)) => "thesis".into(),
+        (None, Some(Rule::Improved)) => "improved".into(),
     }
 }
 
@@ -304,7 +321,7 @@ fn header_line() -> String {
 
 fn row_line(r: &Row) -> String {
     format!("{:<7} {:>9} {:>3} {:<9} {:>9.2} {:>8.2} {:>7.3} {:>9.1} {:>9} {:>9} {:>6} {:>6.2}% {:>6}",
-        r.config, format!("{}x{}", r.width, r.height), r.square, rule_name(r.rule), r.median_ms, r.p95_ms,
+        r.config, format!("{}x{}", r.width, r.height), r.square, rule_name(r), r.median_ms, r.p95_ms,
         r.points_per_pixel, r.rays_per_s[4] / 1e6, db(r.psnr_mean), db(r.psnr_worst), r.max_abs, r.off_by_2 * 100.0,
         if r.flip_mean > 0.0 { format!("{:.4}", r.flip_mean) } else { "-".into() })
 }
@@ -314,12 +331,12 @@ fn db(x: f64) -> String {
 }
 
 fn find<'a>(rows: &'a [Row], config: &str, w: u32, square: u32, rule: Option<Rule>) -> Option<&'a Row> {
-    rows.iter().find(|r| r.config == config && r.width == w && r.square == square && r.rule == rule)
+    rows.iter().find(|r| r.config == config && r.width == w && r.square == square && r.rule == rule && r.rung.is_none())
 }
 
-/// The performance bar of the project, checked against this run's figures.
+/// The goals of the project, ratios checked against this run's figures.
 pub fn verdicts(rows: &[Row]) -> Vec<String> {
-    let mut out = vec!["The bar (all cores, this machine):".to_string()];
+    let mut out = vec!["The goals (all cores, this machine, against the per-pixel reference of this run):".to_string()];
     let mut check = |ok: bool, text: String| out.push(format!("  [{}] {text}", if ok { "met" } else { "MISSED" }));
     let improved = Some(Rule::Improved);
     if let (Some(r1), Some(r8)) = (find(rows, "thesis", 1024, 1, None), find(rows, "thesis", 1024, 8, improved)) {
@@ -327,19 +344,20 @@ pub fn verdicts(rows: &[Row]) -> Vec<String> {
         check(speedup >= 9.0 && r8.psnr_mean >= 40.0, format!(
             "thesis preset 1024x768, square 8: {speedup:.1}x faster than square 1 (bar 9x) at {} dB (bar 40 dB)", db(r8.psnr_mean)));
     }
-    if let Some(r8) = find(rows, "intro", 1920, 8, improved) {
-        check(r8.median_ms <= 8.3 && r8.p95_ms <= 16.7, format!(
-            "intro 1920x1080, square 8: median {:.2} ms (bar 8.3), p95 {:.2} ms (bar 16.7)", r8.median_ms, r8.p95_ms));
-        check(r8.psnr_mean >= 40.0 && r8.psnr_worst >= 32.0, format!(
-            "intro 1920x1080, square 8: PSNR mean {} dB (bar 40), worst frame {} dB (bar 32)", db(r8.psnr_mean), db(r8.psnr_worst)));
-    }
+    // Square 8 at 1080p, the default and each rung: 5x the reference at the
+    // median, p95 at most twice the median, PSNR mean 40 and worst 32 dB.
     if let Some(r1) = find(rows, "intro", 1920, 1, None) {
-        check(r1.median_ms <= 33.0, format!("intro 1920x1080, per-pixel reference: median {:.2} ms (bar 33)", r1.median_ms));
+        for r in rows.iter().filter(|r| r.config == "intro" && r.width == 1920 && r.square == DEFAULT_SQUARE && r.rule == improved) {
+            let (speedup, spread) = (r1.median_ms / r.median_ms, r.p95_ms / r.median_ms);
+            check(speedup >= 5.0 && spread <= 2.0 && r.psnr_mean >= 40.0 && r.psnr_worst >= 32.0, format!(
+                "intro 1920x1080, square 8 {}: {speedup:.2}x the reference at the median (goal 5x), p95/median {spread:.2} (goal 2), PSNR mean {} dB (goal 40), worst {} dB (goal 32)",
+                rule_name(r), db(r.psnr_mean), db(r.psnr_worst)));
+        }
     }
     // Dominance: at every square size the improved rule has less error for no
     // more than 1.25x the time, or equal error for less time.
     for config in ["thesis", "intro"] {
-        for r in rows.iter().filter(|r| r.config == config && r.rule == improved) {
+        for r in rows.iter().filter(|r| r.config == config && r.rule == improved && r.rung.is_none()) {
             if let Some(t) = find(rows, config, r.width, r.square, Some(Rule::Thesis)) {
                 let better = r.psnr_mean >= t.psnr_mean;
                 out.push(format!("  {config} {}x{} square {}: improved {} dB in {:.2} ms, thesis {} dB in {:.2} ms{}",
@@ -366,7 +384,7 @@ fn markdown(rows: &[Row], synth: &SynthSpeed, quick: bool, command: &str) -> Str
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
         let _ = writeln!(s, "| {} | {}x{} | {} | {} | {} | {:.2} | {:.2} | {:.3} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {} | {} | {} | {:.2}% | {} |",
-            r.config, r.width, r.height, r.square, rule_name(r.rule), r.frames, r.median_ms, r.p95_ms, r.points_per_pixel,
+            r.config, r.width, r.height, r.square, rule_name(r), r.frames, r.median_ms, r.p95_ms, r.points_per_pixel,
             r.rays_per_s[0] / 1e6, r.rays_per_s[1] / 1e6, r.rays_per_s[2] / 1e6, r.rays_per_s[3] / 1e6, r.rays_per_s[4] / 1e6,
             db(r.psnr_mean), db(r.psnr_worst), r.max_abs, r.off_by_2 * 100.0,
             if r.flip_mean > 0.0 { format!("{:.4}", r.flip_mean) } else { "–".into() });
@@ -382,7 +400,7 @@ fn csv(rows: &[Row]) -> String {
     let mut s = String::from("scene,width,height,square,rule,frames,median_ms,p95_ms,points_per_pixel,primary_rays_per_s,shadow_rays_per_s,reflected_rays_per_s,refracted_rays_per_s,total_rays_per_s,psnr_mean_db,psnr_worst_db,max_abs_error,share_off_by_more_than_2,flip_mean\n");
     for r in rows {
         let _ = writeln!(s, "{},{},{},{},{},{},{:.4},{:.4},{:.5},{:.0},{:.0},{:.0},{:.0},{:.0},{:.3},{:.3},{},{:.6},{:.6}",
-            r.config, r.width, r.height, r.square, rule_name(r.rule), r.frames, r.median_ms, r.p95_ms, r.points_per_pixel,
+            r.config, r.width, r.height, r.square, rule_name(r), r.frames, r.median_ms, r.p95_ms, r.points_per_pixel,
             r.rays_per_s[0], r.rays_per_s[1], r.rays_per_s[2], r.rays_per_s[3], r.rays_per_s[4],
             r.psnr_mean.min(99.0), r.psnr_worst.min(99.0), r.max_abs, r.off_by_2, r.flip_mean);
     }
@@ -429,13 +447,17 @@ fn svg(rows: &[Row]) -> String {
             p += 5.0;
         }
         for (rule, colour) in [(Some(Rule::Thesis), "#d62728"), (Some(Rule::Improved), "#1f77b4")] {
-            let pts: Vec<&&Row> = these.iter().filter(|r| r.rule == rule).collect();
+            let pts: Vec<&&Row> = these.iter().filter(|r| r.rule == rule && r.rung.is_none()).collect();
             let path: Vec<String> = pts.iter().map(|r| format!("{:.1},{:.1}", x(r.median_ms), y(r.psnr_mean))).collect();
             let _ = writeln!(s, "<polyline points=\"{}\" fill=\"none\" stroke=\"{colour}\" stroke-width=\"2\"/>", path.join(" "));
             for r in pts {
                 let (cx, cy) = (x(r.median_ms), y(r.psnr_mean));
                 let _ = writeln!(s, "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"3\" fill=\"{colour}\"/><text x=\"{:.1}\" y=\"{:.1}\" fill=\"{colour}\">{}</text>", cx + 5.0, cy - 5.0, r.square);
             }
+        }
+        for r in these.iter().filter(|r| r.rung.is_some()) {
+            let (cx, cy) = (x(r.median_ms), y(r.psnr_mean));
+            let _ = writeln!(s, "<circle cx=\"{cx:.1}\" cy=\"{cy:.1}\" r=\"3\" fill=\"#2ca02c\"/><text x=\"{:.1}\" y=\"{:.1}\" fill=\"#2ca02c\">{}</text>", cx + 5.0, cy + 12.0, rule_name(r));
         }
         if let Some(r) = these.iter().find(|r| r.rule.is_none()) {
             let (cx, cy) = (x(r.median_ms), y(60.0));

@@ -46,8 +46,12 @@ pub struct Options {
 /// Default window sizes.
 pub const SIZES: [(u32, u32); 2] = [(1920, 1080), (1280, 720)];
 /// Intro spans of the quick run: three seconds in each shot (two in "In
-/// motion", the hardest in "Glass", where the camera enters the ball).
-const QUICK_SPANS: [(f32, f32); 7] = [(4.0, 7.0), (16.0, 19.0), (30.0, 33.0), (44.0, 47.0), (57.0, 60.0), (72.0, 75.0), (86.0, 89.0)];
+/// motion"), and the heaviest frames: the whole glass approach (33 to
+/// 43.5 s) and the ball's inside, and two spans of the mirrors.
+const QUICK_SPANS: [(f32, f32); 11] = [
+    (4.0, 7.0), (16.0, 19.0), (30.0, 33.0), (33.0, 36.0), (36.0, 39.5), (39.5, 43.5), (44.0, 47.0),
+    (51.0, 54.0), (57.0, 60.0), (72.0, 75.0), (86.0, 89.0),
+];
 /// The last rung of the ladder, for the chart's rung line.
 const RUNGS: f32 = (LADDER.len() - 1) as f32;
 /// Seconds between sampled frames.
@@ -237,7 +241,7 @@ fn markdown(replays: &[Replay], options: &Options) -> String {
     let _ = writeln!(s, "Machine: {}.  ", bench::machine());
     let _ = writeln!(s, "Command: `{}`. The intro replayed as the player plays it, in real time at", command(options));
     let _ = writeln!(s, "{} Hz{}: the wall clock drives the intro, the governor picks each frame's rung and internal", options.rate,
-        if options.quick { format!(" over {} spans of 3 s (every shot)", QUICK_SPANS.len()) } else { " from start to end".into() });
+        if options.quick { format!(" over {} spans of 3 to 4 s (every shot, the whole glass approach)", QUICK_SPANS.len()) } else { " from start to end".into() });
     let _ = writeln!(s, "scale, frames are rendered and up-scaled by the player's code (at full resolution straight");
     let _ = writeln!(s, "into the window's buffer). A frame's time is its render plus up-scaling, and it is what the");
     let _ = writeln!(s, "governor budgets; over budget means more than one refresh period. The first");
