@@ -65,8 +65,9 @@ const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 /// Rungs of the ladder also measured at square 8 (rung 0 is the improved
-/// rule's row): those the player's governor steps through most.
-const RUNGS: [u32; 3] = [4, 8, 9];
+/// rule's row): the first without a weak layer past rung 3, the layered
+/// ones of hard span 1, and the cheapest.
+const RUNGS: [u32; 5] = [4, 6, 7, 8, 12];
 
 /// The scene and texts of `config` at `t`.
 type Shown<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);

@@ -46,3 +46,26 @@ fn a_weak_layer_below_every_traced_path_changes_no_pixel() {
         }
     }
 }
+
+#[test]
+fn the_weak_layer_traces_fewer_rays_for_a_bounded_error() {
+    let t = intro::builtin();
+    // The median frame, the glass approach and inside, the mirrors.
+    for time in [20.5, 40.5, 45.5, 58.5] {
+        let truth = reference(&t, time);
+        for (rung, q) in LADDER.iter().enumerate().filter(|(_, q)| q.limits.weak_below > 0.0) {
+            let s = q.apply(&Settings::default());
+            let mut whole = s;
+            whole.limits.weak_below = 0.0;
+            let ((frame, stats), (whole_frame, whole_stats)) = (adaptive(&t, time, &s), adaptive(&t, time, &whole));
+            let (db, whole_db) = (image::compare(&frame, &truth).psnr, image::compare(&whole_frame, &truth).psnr);
+            println!("t = {time}, rung {rung}: {} rays, {db:.2} dB (without the weak layer {} rays, {whole_db:.2} dB)", stats.rays(), whole_stats.rays());
+            assert!(stats.rays() < whole_stats.rays(), "t = {time}, rung {rung}: no fewer rays");
+            // The weak layer loses at most 1.5 dB, or stays above 28 dB: at
+            // 480x270 an edge is a larger share of the frame than at 1080p
+            // (docs/performance.md), and in the glass the 8-pixel weak layer
+            // is the error floor (about 30 dB here).
+            assert!(db >= whole_db - 1.5 || db >= 28.0, "t = {time}, rung {rung}: {db:.2} dB ({whole_db:.2} without the weak layer)");
+        }
+    }
+}

@@ -35,18 +35,22 @@ const LOWER_AFTER: u32 = 3;
 /// the step is learnt from them.
 const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
-/// the 1920x1080 column of docs/performance.md ("A ladder of quality").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.977, 0.957, 0.845, 0.773, 0.624, 0.575, 0.478, 0.427, 0.283];
+/// measured at 1920x1080 over the intro (docs/performance.md, "The layered
+/// fill").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.963, 0.928, 0.798, 0.572, 0.544, 0.451, 0.342, 0.328, 0.317, 0.255, 0.235, 0.172];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
 const SCALE_FIXED: f32 = 0.55;
-/// The rung the ladder lowers the scale at: below 1, rung 8 has the least
-/// error for its cost (at 0.2 of rung 0's time, rung 8 at scale 0.35 has
-/// 26.2 / 24.2 dB mean / worst, rung 9 at 0.5 26.1 / 22.9, rung 0 at 0.25
-/// 25.9 / 23.2; docs/performance.md, "The ladder governor").
-const SCALED_RUNG: u32 = 8;
-/// Highest scale of the ladder below 1, in levels: rung 8 at 0.7 costs as
+/// The rung the ladder lowers the scale at: the last, so that the costs
+/// keep falling along the list. Before the layered fill it was the rung of
+/// hard span 2 with soft weak paths (now 9): at 0.2 of rung 0's time it had
+/// 26.2 / 24.2 dB mean / worst at scale 0.35, hard span 4 (now 11) at 0.5
+/// 26.1 / 22.9, rung 0 at 0.25 25.9 / 23.2 (docs/performance.md, "The
+/// ladder governor"); the last rung is hard span 4 with a weak layer, which
+/// costs 0.73 of hard span 4 at full resolution for 0.0-0.2 dB.
+const SCALED_RUNG: u32 = LADDER.len() as u32 - 1;
+/// Highest scale of the ladder below 1, in levels: the old scaled rung at 0.7 costs as
 /// much as at full resolution (1.03), at 0.5 0.66 of it.
 const LADDER_TOP_LEVEL: u32 = 10;
 /// Cost of [`SCALED_RUNG`] at scale `s` relative to full resolution,
@@ -89,7 +93,7 @@ impl Step {
 /// The ordered lists of steps a governor walks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Steps {
-    /// Every rung at full resolution, then scales from 0.5 down at rung 8.
+    /// Every rung at full resolution, then scales from 0.5 down at [`SCALED_RUNG`].
     Ladder,
     /// Rung 0 only, at every scale: resolution is the one lever.
     Scales,
@@ -377,9 +381,9 @@ mod tests {
     #[test]
     fn noisy_render_times_do_not_make_it_oscillate() {
         // Render times jitter by up to ±15 % around a cost that fits at 0.5
-        // (scales) or around rung 6 (the ladder).
+        // (scales) or around rung 4 (the ladder).
         let on_scales: fn(Step) -> f32 = |s| 3.2 * s.scale * s.scale;
-        let on_ladder: fn(Step) -> f32 = |s| 1.6 * RUNG_COST[s.rung as usize] * s.scale * s.scale;
+        let on_ladder: fn(Step) -> f32 = |s| 1.5 * RUNG_COST[s.rung as usize] * s.scale * s.scale;
         for (mut g, base, floor) in [(scales(), on_scales, 0.45), (Governor::auto(RATE), on_ladder, 1.0)] {
             let mut jitter = uniform(12345);
             let seen = steer(&mut g, 6000, |s| BUDGET * base(s) * (1.0 + 0.3 * (jitter() - 0.5)));
@@ -434,8 +438,8 @@ mod tests {
 
     #[test]
     fn the_ladder_is_walked_at_full_resolution_before_the_scale_drops() {
-        // Rung 0 needs 1.6 budgets: a rung at full resolution fits (rung 5
-        // is about 1.0, rung 6 0.92, rung 7 0.76), no scale below 1 is needed.
+        // Rung 0 needs 1.6 budgets: a rung at full resolution fits (rung 4
+        // is about 0.91), no scale below 1 is needed.
         let cost = machine(1.6, RUNG_COST, 0.5);
         let mut g = Governor::auto(RATE);
         let seen = steer(&mut g, 2000, &cost);
@@ -444,8 +448,8 @@ mod tests {
         let s = settled[0];
         assert_eq!(s.scale, 1.0, "lowered the resolution at {s:?}");
         assert!(cost(s) <= BUDGET && s.rung > 0, "{s:?} costs {}", cost(s));
-        // Five budgets: every rung is too slow, so the scale drops, at rung 8.
-        let cost = machine(5.0, RUNG_COST, 0.3);
+        // Eight budgets: every rung is too slow, so the scale drops, at SCALED_RUNG.
+        let cost = machine(8.0, RUNG_COST, 0.3);
         let s = *steer(&mut g, 2000, &cost).last().unwrap();
         assert!(s.scale < 1.0 && s.rung == SCALED_RUNG && cost(s) <= BUDGET, "{s:?} costs {}", cost(s));
     }

@@ -198,30 +198,37 @@ impl Quality {
 }
 
 /// A rung of [`LADDER`] at square 8: hard and soft spans, then the ray
-/// weight limit, depth cap and weakest path with hard features.
-const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32) -> Quality {
-    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below: 0.0 } }
+/// weight limit, depth cap, weakest path with hard features and the weak
+/// layer's path weight.
+const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32, weak_below: f32) -> Quality {
+    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below } }
 }
 
 /// Rungs from the least error (rung 0, today's default) to the cheapest, all
 /// at full resolution, for a governor to step down when a frame would miss
 /// its budget. Measured speed against error at 1920x1080 and 1280x720 over
-/// the intro: docs/performance.md, "A ladder of quality".
-pub const LADDER: [Quality; 10] = {
+/// the intro: docs/performance.md, "A ladder of quality" and "The layered
+/// fill" (rungs 6, 7, 8, 10 and 12 have a weak layer; the rungs with a depth
+/// cap of 4 and with hard span 2 alone that it left out had more error than
+/// rung 6 and rung 8 for no less time).
+pub const LADDER: [Quality; 13] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     [
-        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0),
-        rung(HARD_SPAN, 4, W, D, 0.0),
-        rung(HARD_SPAN, 8, W, D, 0.0),
-        rung(HARD_SPAN, 8, 0.035, D, 0.0),
-        rung(HARD_SPAN, 8, W, D, 0.2),
-        rung(HARD_SPAN, 8, 0.05, D, 0.2),
-        rung(HARD_SPAN, 8, 0.05, 4, 0.2),
-        rung(2, 8, 0.05, D, 0.0),
-        rung(2, 8, 0.05, D, 0.3),
+        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0, 0.0),
+        rung(HARD_SPAN, 4, W, D, 0.0, 0.0),
+        rung(HARD_SPAN, 8, W, D, 0.0, 0.0),
+        rung(HARD_SPAN, 8, 0.035, D, 0.0, 0.0),
+        rung(HARD_SPAN, 8, W, D, 0.2, 0.0),
+        rung(HARD_SPAN, 8, 0.05, D, 0.2, 0.0),
+        rung(HARD_SPAN, 8, W, D, 0.0, 0.2),
+        rung(HARD_SPAN, 8, W, D, 0.0, 0.5),
+        rung(HARD_SPAN, 8, 0.05, D, 0.2, 0.5),
+        rung(2, 8, 0.05, D, 0.3, 0.0),
+        rung(2, 8, 0.05, D, 0.0, 0.5),
         // No depth cap: at 4 it saved no time over the intro and darkened
         // light trapped in the glass (docs/performance.md, "Rung 9").
-        rung(4, 8, 0.05, D, 0.0),
+        rung(4, 8, 0.05, D, 0.0, 0.0),
+        rung(4, 8, 0.05, D, 0.0, 0.5),
     ]
 };
 
