@@ -10,7 +10,8 @@
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
 //! span), `fN` (soft span), `wX` (ray weight), `dN` (depth cap), `kX` (hard
 //! features of paths weaker than X soft), `lX` (paths weaker than X in the
-//! weak layer of the layered fill), `xS`
+//! weak layer of the layered fill), `c0` (no containment culling: the same
+//! pixels), `xS`
 //! (scale), `qN` (rung N of the engine's ladder) or `default`.
 
 use raytro::engine::frame::Frame;
@@ -24,10 +25,11 @@ struct Config {
     name: String,
     settings: Settings,
     scale: f32,
+    contain: bool,
 }
 
 fn parse(spec: &str) -> Result<Config, String> {
-    let mut c = Config { name: spec.to_string(), settings: Settings::default(), scale: 1.0 };
+    let mut c = Config { name: spec.to_string(), settings: Settings::default(), scale: 1.0, contain: true };
     for part in spec.split(',').filter(|p| !p.is_empty() && *p != "default") {
         let (key, value) = part.split_at(1);
         let bad = || format!("bad part `{part}` in `{spec}`");
@@ -42,6 +44,7 @@ fn parse(spec: &str) -> Result<Config, String> {
             "k" => c.settings.limits.soft_below = real()?,
             "l" => c.settings.limits.weak_below = real()?,
             "x" => c.scale = real()?,
+            "c" => c.contain = int()? != 0,
             "q" => {
                 let q = LADDER.get(int()? as usize).ok_or_else(bad)?;
                 c.settings = q.apply(&c.settings);
@@ -105,7 +108,10 @@ fn main() -> Result<(), String> {
             for (i, c) in configs.iter().enumerate() {
                 let (iw, ih) = internal_size(w, h, c.scale);
                 let start = Instant::now();
-                let frame = Frame::new(&m.scene, &m.texts, iw, ih);
+                let mut frame = Frame::new(&m.scene, &m.texts, iw, ih);
+                if !c.contain {
+                    frame.tracer = frame.tracer.without_containment();
+                }
                 let stats = render::render(&frame, &c.settings, &mut inner[..(iw * ih) as usize]);
                 render::upscale(&inner[..(iw * ih) as usize], iw, ih, &mut shown, w, h);
                 best[i] = best[i].min(start.elapsed().as_secs_f64() * 1e3);
@@ -116,7 +122,10 @@ fn main() -> Result<(), String> {
         // The error outside the timed loop: a frame is a pure function of t.
         for (i, c) in configs.iter().enumerate() {
             let (iw, ih) = internal_size(w, h, c.scale);
-            let frame = Frame::new(&m.scene, &m.texts, iw, ih);
+            let mut frame = Frame::new(&m.scene, &m.texts, iw, ih);
+            if !c.contain {
+                frame.tracer = frame.tracer.without_containment();
+            }
             render::render(&frame, &c.settings, &mut inner[..(iw * ih) as usize]);
             render::upscale(&inner[..(iw * ih) as usize], iw, ih, &mut shown, w, h);
             let e = image::compare(&shown, &reference);

@@ -1,6 +1,7 @@
 //! Visibility: the closest hit of a packet among objects and visible lights,
 //! and the light a shadow ray lets through.
 
+use super::contain::Container;
 use super::Tracer;
 use crate::camera::overlap;
 use crate::scene::light_id;
@@ -13,9 +14,10 @@ impl Tracer {
     /// Closest hit among objects and visible lights: distance and id per lane.
     /// Primary packets pass the pixel rectangle they cover: objects whose
     /// projection lies elsewhere are skipped. Other packets skip the spheres
-    /// when they miss the ball around them all.
+    /// when they miss the ball around them all. Packets `within` a glass
+    /// sphere test only what a ray inside it can hit.
     #[inline(always)]
-    pub(super) fn closest_hit<R: Real>(&self, ray: &Ray<R>, pixels: Option<&[f32; 4]>) -> (R, R) {
+    pub(super) fn closest_hit<R: Real>(&self, ray: &Ray<R>, pixels: Option<&[f32; 4]>, within: Option<&Container>) -> (R, R) {
         let mut t = R::splat(f32::INFINITY);
         let mut id = R::splat(MISS_ID as f32);
         let mut take = |ts: R, m: R::M, object: u32, t: &mut R| {
@@ -24,21 +26,23 @@ impl Tracer {
             id = R::select(closer, R::splat(object as f32), id);
         };
         let on_screen = |screen: &[f32; 4]| pixels.is_none_or(|p| overlap(screen, p));
+        let (spheres, wide, rects, lights) = within.map_or((!0, !0, !0, !0), |c| (c.spheres, c.wide, c.rects, c.lights));
+        let kept = |bits: u32, i: usize| bits >> i & 1 != 0;
         if pixels.is_some() || meets_ball(ray, &self.bound, R::splat(f32::INFINITY)).any() {
-            for s in self.spheres.iter().filter(|s| on_screen(&s.screen)) {
+            for (_, s) in self.spheres.iter().enumerate().filter(|(i, s)| kept(spheres, *i) && on_screen(&s.screen)) {
                 let (ts, m) = hit_sphere(ray, s.center, s.radius_sq);
                 take(ts, m, s.id, &mut t);
             }
         }
-        for s in self.wide_spheres.iter() {
+        for (_, s) in self.wide_spheres.iter().enumerate().filter(|(i, _)| kept(wide, *i)) {
             let (ts, m) = hit_sphere_wide(ray, s.center, s.radius);
             take(ts, m, s.id, &mut t);
         }
-        for r in self.rects.iter().filter(|r| on_screen(&r.screen)) {
+        for (_, r) in self.rects.iter().enumerate().filter(|(i, r)| kept(rects, *i) && on_screen(&r.screen)) {
             let (ts, m) = hit_rect(ray, &r.rect);
             take(ts, m, r.id, &mut t);
         }
-        for (i, l) in self.lights.iter().enumerate().filter(|(_, l)| on_screen(&l.screen)) {
+        for (i, l) in self.lights.iter().enumerate().filter(|(i, l)| kept(lights, *i) && on_screen(&l.screen)) {
             let (ts, m) = hit_sphere(ray, l.position, l.radius_sq);
             take(ts, m, light_id(i), &mut t);
         }

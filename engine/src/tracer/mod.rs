@@ -12,11 +12,13 @@
 //!
 //! - `prepare`: the scene made ready for one image size ([`Tracer::new`]);
 //! - `hits`: closest hits and shadow rays;
+//! - `contain`: which objects a ray inside a glass sphere can hit;
 //! - `shade`: one ray-tree node: surface, lights and shadows, features, child rays;
 //! - `medium`: Snell's law and the medium a refracted ray travels in.
 //!
 //! [`Isa::run`]: crate::Isa::run
 
+mod contain;
 mod hits;
 mod medium;
 mod prepare;
@@ -33,6 +35,7 @@ use crate::simd::{Mask, Portable, Real, LANES};
 use crate::vec::{Ray, V3};
 use glam::Vec3;
 pub use medium::refract;
+use contain::Container;
 use prepare::{LightData, RectData, SphereData, Surface, WideSphereData};
 
 /// Deepest ray-tree level traced (the primary ray is level 0).
@@ -119,6 +122,8 @@ pub struct Tracer {
     surfaces: [Surface; MAX_OBJECTS],
     /// Refractive spheres, for the medium a refracted ray travels in.
     glass: List<(SphereData, f32), MAX_OBJECTS>,
+    /// The glass spheres, smallest first, with what a ray inside can hit.
+    containers: List<Container, MAX_OBJECTS>,
     /// A ball around all of `spheres`: a packet whose rays all miss it skips
     /// every sphere test.
     bound: Ball,

@@ -146,6 +146,7 @@ impl Tracer {
             lights: List::new(),
             surfaces: [Surface::default(); MAX_OBJECTS],
             glass: List::new(),
+            containers: List::new(),
             bound: bounding_ball(core::iter::empty()),
             background: scene.background,
             zenith: scene.zenith,
@@ -164,6 +165,7 @@ impl Tracer {
             let screen = t.camera.screen_bounds(cube(l.position, r));
             let _ = t.lights.push(LightData { position: l.position, color: l.color, radius_sq: r * r, screen });
         }
+        t.prepare_containers();
         t
     }
 

@@ -77,7 +77,7 @@ impl Tracer {
     #[allow(clippy::too_many_arguments)]
     pub(super) fn shade<R: Real, const SIG: bool>(&self, node: &Node<R>, pixels: &[f32; 4], strong_only: bool, [color, weak_color]: [&mut V3<R>; 2], trail: &mut Trail<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
         let ray = &node.ray;
-        let (t, id) = self.closest_hit(ray, (node.kind == RayKind::Primary).then_some(pixels));
+        let (t, id) = self.closest_hit(ray, (node.kind == RayKind::Primary).then_some(pixels), self.container(ray, node.active));
         // Ids are small integers held in float lanes; converted in the vector.
         let id_lanes: [u32; LANES] = id.value_as_bits().to_array().map(f32::to_bits);
         let weight = R::select(node.active, node.weight, R::splat(0.0));

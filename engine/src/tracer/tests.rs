@@ -315,3 +315,43 @@ fn the_weak_layer_keeps_the_colour_of_weak_paths_apart_and_out_of_the_signatures
     assert_eq!((strong_stats.refracted, strong_stats.reflected), (0, 0), "no weak branch is traced");
     assert_eq!((strong.lane(0), weak.lane(0)), (primary_color, Vec3::ZERO));
 }
+
+#[test]
+fn containment_culling_changes_no_ray() {
+    // A glass ball holding a bubble, with a floor, a wall, a sphere and a
+    // light outside: rays from inside the ball (deep, near the surface
+    // either way, in the bubble) and from outside, traced with and without
+    // the culling, give the same colour, sample and rays.
+    let floor = Shape::Plane { center: Vec3::new(0.0, -3.0, 0.0), normal: Vec3::Y, size: Vec2::splat(40.0) };
+    let wall = Shape::Plane { center: Vec3::new(0.0, 0.0, 6.0), normal: -Vec3::Z, size: Vec2::splat(40.0) };
+    let checker = Material { texture: Texture::Checker { scale: 0.5 }, reflection: 0.3, ..matte() };
+    let bubble = Material { refraction: 0.9, reflection: 0.1, ior: 1.0, ..glass(1.0) };
+    let objects = [
+        (sphere(Vec3::ZERO, 2.0), Material { reflection: 0.1, ..glass(1.5) }),
+        (sphere(Vec3::new(0.6, 0.2, 0.0), 0.7), bubble),
+        (floor, checker),
+        (wall, matte()),
+        (sphere(Vec3::new(4.0, 0.0, 1.0), 1.0), Material { reflection: 0.5, ..matte() }),
+    ];
+    let t = Tracer::new(&scene(&objects, &[light(Vec3::new(1.0, 8.0, -3.0))]), 8, 8);
+    assert_eq!(t.containers.len(), 2, "one per glass sphere");
+    let plain = t.without_containment();
+    let mut seed = 0x2545_f491_u32;
+    let mut random = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed as f32 / u32::MAX as f32 * 2.0 - 1.0
+    };
+    let mut culled = 0;
+    for i in 0..4000 {
+        let dir = Vec3::new(random(), random(), random()).normalize_or(Vec3::X);
+        let radius = [0.5, 1.9, 1.999_999, 2.000_001, 2.5, 6.0][i % 6];
+        let origin = Vec3::new(random(), random(), random()).normalize_or(Vec3::Y) * radius;
+        let ray = Ray { origin: V3::<Portable>::splat(origin), dir: V3::splat(dir) };
+        culled += t.container(&ray, Portable::splat(0.0).eq(Portable::splat(0.0))).is_some() as u32;
+        let (a, b) = (t.trace_ray(origin, dir), plain.trace_ray(origin, dir));
+        assert!(a.0 == b.0 && a.1 == b.1 && a.2 == b.2, "ray {i} from {origin} along {dir}: {a:?} against {b:?}");
+    }
+    assert!(culled > 1000, "only {culled} of 4000 rays start inside");
+}
