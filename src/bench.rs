@@ -218,6 +218,26 @@ impl SynthSpeed {
     }
 }
 
+/// What is measured on `config`: the reference (square 1), both rules at
+/// the other square sizes, and on the intro the rungs of [`RUNGS`] at square 8.
+fn tallies(config: &Config, squares: &[u32]) -> Vec<Tally> {
+    let mut tallies = Vec::new();
+    for &square in squares {
+        if square == 1 {
+            tallies.push(Tally::new(None));
+        } else {
+            tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
+        }
+        if square == DEFAULT_SQUARE && !config.thesis {
+            for rung in RUNGS {
+                let settings = LADDER[rung as usize].apply(&Settings::default());
+                tallies.push(Tally { rung: Some(rung), ..Tally::new(Some(settings)) });
+            }
+        }
+    }
+    tallies
+}
+
 /// Runs the bench, prints the table and writes the files.
 pub fn run(options: &Options) -> Result<(), String> {
     let timeline = intro::builtin();
@@ -249,20 +269,7 @@ pub fn run(options: &Options) -> Result<(), String> {
             (false, true) => 1,
             (false, false) => 3,
         };
-        let mut tallies: Vec<Tally> = Vec::new();
-        for &square in squares {
-            if square == 1 {
-                tallies.push(Tally::new(None));
-            } else {
-                tallies.extend(RULES.iter().map(|&rule| Tally::new(Some(Settings { square, rule, ..Settings::default() }))));
-            }
-            if square == DEFAULT_SQUARE && !config.thesis {
-                for rung in RUNGS {
-                    let settings = LADDER[rung as usize].apply(&Settings::default());
-                    tallies.push(Tally { rung: Some(rung), ..Tally::new(Some(settings)) });
-                }
-            }
-        }
+        let mut tallies = tallies(config, squares);
         // Render by render, every configuration in turn: the machine's speed
         // drifts over a run, and this way each configuration sees the same
         // drift, so their ratios hold.
@@ -343,7 +350,7 @@ pub fn verdicts(rows: &[Row]) -> Vec<String> {
     if let (Some(r1), Some(r8)) = (find(rows, "thesis", 1024, 1, None), find(rows, "thesis", 1024, 8, improved)) {
         let speedup = r1.median_ms / r8.median_ms;
         check(speedup >= 9.0 && r8.psnr_mean >= 40.0, format!(
-            "thesis preset 1024x768, square 8: {speedup:.1}x faster than square 1 (bar 9x) at {} dB (bar 40 dB)", db(r8.psnr_mean)));
+            "thesis preset 1024x768, square 8: {speedup:.1}x faster than square 1 (the thesis: 9x) at {} dB (goal 40 dB)", db(r8.psnr_mean)));
     }
     // Square 8 at 1080p, the default and each rung: 5x the reference at the
     // median, p95 at most twice the median, PSNR mean 40 and worst 32 dB.
