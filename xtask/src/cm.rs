@@ -82,7 +82,7 @@ pub fn search(data: &[u8]) {
             fewer.remove(i);
             tries.push(fewer);
         }
-        let sizes = crate::pack::parallel_map(&tries, size);
+        let sizes = crate::parallel::parallel_map(&tries, size);
         let Some((i, &n)) = sizes.iter().enumerate().min_by_key(|(_, n)| **n) else { return };
         println!("best change: {n} bytes with {:02x?}", tries[i]);
         if n + 40 > best {

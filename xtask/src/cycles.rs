@@ -310,27 +310,18 @@ fn strongly_connected(edges: &[BTreeSet<usize>]) -> Vec<Vec<usize>> {
     s.found
 }
 
-/// Cycles that exist on this branch and are broken on others; each is
-/// `crate folder: modules`. Delete the list when those branches are merged.
-const KNOWN: [&str; 3] =
-    ["engine/src: frame, subdivision", "engine/src: subdivision::refine, subdivision::scratch", "synth/src: dsp, song"];
-
 /// Checks every crate under `root`: prints each cycle, and fails if there
-/// is one that [`KNOWN`] does not list.
+/// is one.
 pub fn check(root: &Path) -> Result<(), String> {
-    let mut new = Vec::new();
+    let mut found = Vec::new();
     for src in CRATES {
         for cycle in Crate::read(&root.join(src))?.cycles() {
             let line = format!("{src}: {}", cycle.join(", "));
-            if KNOWN.contains(&line.as_str()) {
-                eprintln!("module cycle (known, allowed until it is broken): {line}");
-            } else {
-                eprintln!("module cycle: {line}");
-                new.push(line);
-            }
+            eprintln!("module cycle: {line}");
+            found.push(line);
         }
     }
-    if new.is_empty() { Ok(()) } else { Err(format!("{} module cycle(s): {}", new.len(), new.join("; "))) }
+    if found.is_empty() { Ok(()) } else { Err(format!("{} module cycle(s): {}", found.len(), found.join("; "))) }
 }
 
 #[cfg(test)]

@@ -69,7 +69,7 @@ pub fn best(payload: &[u8], code: Range<usize>) -> Result<(usize, String), Strin
             }
         }
     }
-    let sizes = crate::pack::parallel_map(&grid, |s| compress(payload, *s).map(|d| d.len()));
+    let sizes = crate::parallel::parallel_map(&grid, |s| compress(payload, *s).map(|d| d.len()));
     let (mut best, mut size) = (grid[0], usize::MAX);
     for (s, n) in grid.iter().zip(sizes) {
         let n = n?;
@@ -87,7 +87,7 @@ pub fn best(payload: &[u8], code: Range<usize>) -> Result<(usize, String), Strin
             }
         }
     }
-    let sizes = crate::pack::parallel_map(&tries, |(input, _, s)| compress(input, *s).map(|d| d.len()));
+    let sizes = crate::parallel::parallel_map(&tries, |(input, _, s)| compress(input, *s).map(|d| d.len()));
     let mut pick = (usize::MAX, String::new());
     for ((_, filter, s), n) in tries.iter().zip(sizes) {
         let n = n?;

@@ -12,6 +12,7 @@ mod cycles;
 mod elf;
 mod lzma;
 mod pack;
+mod parallel;
 mod windows;
 
 #[path = "../../packer/stub/src/calls.rs"]

@@ -6,6 +6,7 @@
 
 use crate::calls;
 use crate::cm;
+use crate::parallel::parallel_map;
 use crate::elf::{self, Elf};
 use std::ops::Range;
 use std::path::Path;
@@ -104,29 +105,6 @@ pub fn candidates(payload: &[u8], code: Range<usize>) -> Result<Vec<Packed>, Str
         return Err(format!("packed payload does not decode back ({})", p.method.describe()));
     }
     Ok(all)
-}
-
-/// Runs `f` over `items` on all cores, keeping the order.
-pub fn parallel_map<T: Sync, R: Send>(items: &[T], f: impl Fn(&T) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let mut out: Vec<(usize, R)> = std::thread::scope(|s| {
-        let handles: Vec<_> = (0..threads.min(items.len()))
-            .map(|_| {
-                s.spawn(|| {
-                    let mut done = Vec::new();
-                    loop {
-                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                        let Some(item) = items.get(i) else { return done };
-                        done.push((i, f(item)));
-                    }
-                })
-            })
-            .collect();
-        handles.into_iter().flat_map(|h| h.join().expect("packer thread panicked")).collect()
-    });
-    out.sort_by_key(|(i, _)| *i);
-    out.into_iter().map(|(_, r)| r).collect()
 }
 
 /// Builds the stub around `packed` (in `work`, a scratch directory) and

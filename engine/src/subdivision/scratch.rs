@@ -2,9 +2,18 @@
 //! block, which points are traced, and the lists of squares and points each
 //! level works through.
 
-use super::refine::Square;
 use super::GRID;
 use crate::features::Sample;
+
+/// A square of the point grid, corners inclusive (narrower at the right and
+/// bottom edges of a frame whose size is not a multiple of the square size).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Square {
+    pub(super) x0: u8,
+    pub(super) y0: u8,
+    pub(super) x1: u8,
+    pub(super) y1: u8,
+}
 
 /// Per-thread working memory for [`super::render_band`]; allocate once, reuse.
 pub struct Scratch {
@@ -18,6 +27,8 @@ pub struct Scratch {
     pub(super) todo: [u16; GRID * GRID],
     pub(super) points: [(u16, u16); GRID * GRID],
     pub(super) traced: [Sample; GRID * GRID],
+    /// The weak layer's colour given to the points waiting in `todo`.
+    pub(super) weak: [[f32; 3]; GRID * GRID],
     /// Every grid index traced for the current block (including the carried
     /// column), for the final pass.
     done: [u16; GRID * GRID],
@@ -43,6 +54,7 @@ impl Scratch {
             n_done: 0,
             points: [(0, 0); GRID * GRID],
             traced: [Sample::default(); GRID * GRID],
+            weak: [[0.0; 3]; GRID * GRID],
         }
     }
 
