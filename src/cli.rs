@@ -49,7 +49,7 @@ RENDER OPTIONS:
     --size WxH          image size [default: 1280x720]
     --out PATH          PNG file, or a directory for --from/--to (frame_00000.png ...)
     --square N          adaptive square size [default: 8]
-    --quality N         quality rung, 0 (the default) to 9 (cheapest); sets the square
+    --quality N         quality rung, 0 (the default) to 12 (cheapest); sets the square
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta
@@ -64,7 +64,8 @@ BENCH --shown OPTIONS (the intro replayed in real time as the player plays it):
     --governor G        what the governor lowers: ladder (the player's: quality
                         rungs at full size, then the scale) or scale [default: ladder]
     --square N          adaptive square size [default: 8]
-    --quick             five spans of 3 s instead of the whole intro
+    --quick             eleven spans of 3 s (every shot, the glass approach and
+                        the mirrors) instead of the whole intro
     --out DIR           where the table, CSV and chart go [default: target/bench-shown]
 
 SCENE OPTIONS:
