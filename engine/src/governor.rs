@@ -271,6 +271,7 @@ impl Governor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::test_support::Rng;
 
     const RATE: f32 = 60.0;
     const BUDGET: f32 = FRAME_SHARE / RATE;
@@ -300,12 +301,10 @@ mod tests {
         (0..steps.count()).find(|&i| steps.at(i) == step)
     }
 
-    /// A seeded generator of numbers in 0..1.
-    fn uniform(mut seed: u32) -> impl FnMut() -> f32 {
-        move || {
-            seed = seed.wrapping_mul(1664525).wrapping_add(1013904223);
-            (seed >> 8) as f32 / (1u32 << 24) as f32
-        }
+    /// Numbers in 0..1 from the workspace's one seeded generator.
+    fn uniform(seed: u64) -> impl FnMut() -> f32 {
+        let mut rng = Rng(seed);
+        move || rng.unit() as f32
     }
 
     #[test]
