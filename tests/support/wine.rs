@@ -152,6 +152,13 @@ impl Wine {
         let turn = TURN.lock().unwrap_or_else(|e| e.into_inner());
         let session = Session { wine: self, _turn: turn };
         session.end();
+        // Wine's first process in a prefix also starts its services; run a
+        // trivial one first, so the program under test starts in a Wine that
+        // is up (a raytro.exe started while they came up under load once saw
+        // Wine's own page fault).
+        let mut up = self.command("cmd");
+        up.args(["/c", "exit"]);
+        let _ = x11::run(up, Duration::from_secs(60));
         session
     }
 }
