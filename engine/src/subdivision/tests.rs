@@ -3,6 +3,7 @@
 
 use super::*;
 use crate::frame::Frame;
+use crate::test_support::psnr;
 use crate::scene::Scene;
 
 /// The rule at the default spans.
@@ -87,16 +88,6 @@ fn reference(frame: &Frame) -> std::vec::Vec<u32> {
     let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
     frame.render_reference(&Settings::default(), &mut out);
     out
-}
-
-fn psnr(image: &[u32], reference: &[u32]) -> f64 {
-    let channels = |p: u32| [p >> 16 & 0xff, p >> 8 & 0xff, p & 0xff].map(|c| c as f64);
-    let sum: f64 = image.iter().zip(reference).map(|(&a, &b)| {
-        let (a, b) = (channels(a), channels(b));
-        (0..3).map(|k| (a[k] - b[k]) * (a[k] - b[k])).sum::<f64>()
-    }).sum();
-    let mse = sum / (3 * image.len()) as f64;
-    if mse == 0.0 { f64::INFINITY } else { 10.0 * (255.0 * 255.0 / mse).log10() }
 }
 
 fn render_with(frame: &Frame, settings: Settings) -> (std::vec::Vec<u32>, Stats) {
