@@ -58,6 +58,15 @@ pub fn render_at(timeline: &Timeline, song: &Song, t: f32, width: u32, height: u
     (image, stats)
 }
 
+/// The per-pixel reference of the intro at `t`, `width × height`, on all cores.
+pub fn reference_at(timeline: &Timeline, song: &Song, t: f32, width: u32, height: u32) -> Vec<u32> {
+    let moment = crate::intro::moment(timeline, song, t);
+    let frame = Frame::new(&moment.scene, &moment.texts, width, height);
+    let mut image = vec![0; (width * height) as usize];
+    render_reference(&frame, &Settings::default(), &mut image);
+    image
+}
+
 /// Up-scales a `sw × sh` image to fill a `dw × dh` one with the engine's
 /// [`Upscale`], rows in parallel.
 pub fn upscale(src: &[u32], sw: u32, sh: u32, dst: &mut [u32], dw: u32, dh: u32) {

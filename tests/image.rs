@@ -30,11 +30,7 @@ fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {
 }
 
 fn reference(t: &Timeline, time: f32) -> Vec<u32> {
-    let moment = intro::moment(t, &audio::builtin(), time);
-    let frame = Frame::new(&moment.scene, &moment.texts, W, H);
-    let mut out = vec![0; (W * H) as usize];
-    render::render_reference(&frame, &Settings::default(), &mut out);
-    out
+    render::reference_at(t, &audio::builtin(), time, W, H)
 }
 
 #[test]

@@ -3,7 +3,6 @@
 //! gives today's frames), and a real one traces fewer rays for an error that
 //! stays bounded.
 
-use raytro::engine::frame::Frame;
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
 use raytro::engine::tracer::Stats;
@@ -24,11 +23,7 @@ fn adaptive(t: &Timeline, time: f32, s: &Settings) -> (Vec<u32>, Stats) {
 }
 
 fn reference(t: &Timeline, time: f32) -> Vec<u32> {
-    let moment = intro::moment(t, &audio::builtin(), time);
-    let frame = Frame::new(&moment.scene, &moment.texts, W, H);
-    let mut out = vec![0; (W * H) as usize];
-    render::render_reference(&frame, &Settings::default(), &mut out);
-    out
+    render::reference_at(t, &audio::builtin(), time, W, H)
 }
 
 #[test]
