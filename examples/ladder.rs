@@ -10,7 +10,8 @@
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
 //! span), `fN` (soft span), `wX` (ray weight), `dN` (depth cap), `kX` (hard
 //! features of paths weaker than X soft), `lX` (paths weaker than X in the
-//! weak layer of the layered fill), `c0` (no containment culling: the same
+//! weak layer of the layered fill), `eX` (split where the weak layer spreads
+//! more than X), `c0` (no containment culling: the same
 //! pixels), `xS`
 //! (scale), `qN` (rung N of the engine's ladder) or `default`.
 
@@ -44,6 +45,7 @@ fn parse(spec: &str) -> Result<Config, String> {
             "d" => c.settings.limits.max_depth = int()?,
             "k" => c.settings.limits.soft_below = real()?,
             "l" => c.settings.limits.weak_below = real()?,
+            "e" => c.settings.limits.weak_spread = real()?,
             "x" => c.scale = real()?,
             "c" => c.contain = int()? != 0,
             "q" => {

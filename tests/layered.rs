@@ -1,7 +1,8 @@
 //! The layered fill on moments of the intro: a weak layer that no traced
 //! path falls into changes no pixel at any rung (so the layered code path
-//! gives today's frames), and a real one traces fewer rays for an error that
-//! stays bounded.
+//! gives today's frames), a real one traces fewer rays for an error that
+//! stays bounded, and splitting where the weak layer varies buys back error
+//! for rays.
 
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
@@ -63,5 +64,33 @@ fn the_weak_layer_traces_fewer_rays_for_a_bounded_error() {
             // is the error floor (about 30 dB here).
             assert!(db >= whole_db - 1.5 || db >= 28.0, "t = {time}, rung {rung}: {db:.2} dB ({whole_db:.2} without the weak layer)");
         }
+    }
+}
+
+#[test]
+fn splitting_where_the_weak_layer_varies_buys_back_error_for_rays() {
+    let t = intro::builtin();
+    // The glass approach and inside, the mirrors: where the 8-pixel weak
+    // layer is the error floor.
+    for time in [40.5, 45.5, 58.5] {
+        let truth = reference(&t, time);
+        let mut s = Settings::default();
+        s.limits.weak_below = 0.5;
+        // Interpolated over whole squares, split where it varies by more than
+        // 0.04, wherever it varies at all, and no weak layer.
+        let curve: Vec<(u64, f64)> = [(0.5, f32::INFINITY), (0.5, 0.04), (0.5, 0.0), (0.0, f32::INFINITY)]
+            .into_iter()
+            .map(|(weak_below, weak_spread)| {
+                s.limits.weak_below = weak_below;
+                s.limits.weak_spread = weak_spread;
+                let (frame, stats) = adaptive(&t, time, &s);
+                (stats.rays(), image::compare(&frame, &truth).psnr)
+            })
+            .collect();
+        println!("t = {time}: (rays, dB) {curve:?}");
+        assert!(curve.windows(2).all(|w| w[0].0 < w[1].0), "t = {time}: rays do not grow with the splits: {curve:?}");
+        // Measured here: 3.1 to 3.9 dB more at 0.04.
+        assert!(curve[1].1 >= curve[0].1 + 1.5, "t = {time}: splitting at 0.04 gains under 1.5 dB: {curve:?}");
+        assert!(curve[2].1 >= curve[1].1 - 0.5, "t = {time}: splitting everywhere loses to 0.04: {curve:?}");
     }
 }

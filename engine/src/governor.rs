@@ -36,8 +36,9 @@ const LOWER_AFTER: u32 = 3;
 const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
 /// measured at 1920x1080 over the intro (docs/performance.md, "The layered
-/// fill").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.963, 0.928, 0.798, 0.572, 0.544, 0.451, 0.342, 0.328, 0.317, 0.255, 0.235, 0.172];
+/// fill"; rungs 6 and 7 scaled by their ratio to the rungs they replaced,
+/// "Splitting where the weak layer varies").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.963, 0.928, 0.798, 0.572, 0.544, 0.456, 0.348, 0.328, 0.317, 0.255, 0.235, 0.172];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
@@ -217,6 +218,12 @@ impl Auto {
         }
         let (budget, last) = (self.budget, self.steps.count() - 1);
         let next = if self.smoothed > budget && self.at < last && (self.samples >= LOWER_AFTER || self.smoothed > 2.0 * budget) {
+            // Leaving early: learn from the renders there were, so that a
+            // step raised to and found too slow tells how much cheaper the
+            // step it came from is.
+            if let Some(left) = self.left.take() {
+                self.learn(left, self.sum / self.samples as f32);
+            }
             // Down to the least error predicted to fit, or the last step.
             (self.at + 1..=last).find(|&i| self.predict(self.smoothed, i) <= LOWER_FIT * budget).unwrap_or(last)
         } else if let Some(up) = (self.samples >= RAISE_AFTER).then(|| (0..self.at).find(|&i| self.predict(self.slow, i) <= RAISE_FIT * budget)).flatten() {

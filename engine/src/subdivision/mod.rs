@@ -137,6 +137,24 @@ pub fn edge_agrees(rule: Rule, a: &Sample, b: &Sample) -> bool {
     rule == Rule::Improved && a.ids == b.ids && a.detail == b.detail && a.cell == b.cell
 }
 
+/// Smallest square side the layered fill splits where its weak layer
+/// varies: squares of 2 pixels interpolate it, as they would a soft feature.
+pub const WEAK_SPAN: u32 = 2;
+
+/// For a layered fill, whether a square with corners `c` (their whole trees
+/// traced) and longer side `span` pixels is split because its weak layer's
+/// linear colour differs by more than `spread` in a channel: the thesis'
+/// equal-colour bet, made on the weak layer apart from the features of the
+/// strong one (faint reflections are smooth, but not over 8 pixels).
+#[inline(always)]
+pub fn weak_varies(spread: f32, c: [&Sample; 4], span: u32) -> bool {
+    span > WEAK_SPAN
+        && (0..3).any(|k| {
+            let (lo, hi) = c.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), s| (lo.min(s.weak[k]), hi.max(s.weak[k])));
+            hi - lo > spread
+        })
+}
+
 /// The mean of two packed colours, channel by channel, rounded up.
 #[inline(always)]
 fn mean_rgb(a: u32, b: u32) -> u32 {
@@ -198,37 +216,54 @@ impl Quality {
 }
 
 /// A rung of [`LADDER`] at square 8: hard and soft spans, then the ray
-/// weight limit, depth cap, weakest path with hard features and the weak
-/// layer's path weight.
-const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32, weak_below: f32) -> Quality {
-    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below } }
+/// weight limit, depth cap, weakest path with hard features, and the weak
+/// layer's path weight and the spread of its colour it interpolates.
+const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32, [weak_below, weak_spread]: [f32; 2]) -> Quality {
+    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below, weak_spread } }
+}
+
+/// A rung's weak layer: none.
+const NO_WEAK: [f32; 2] = [0.0, f32::INFINITY];
+
+/// A weak layer below path weight `weak_below`, interpolated over whole squares.
+const fn weak(weak_below: f32) -> [f32; 2] {
+    [weak_below, f32::INFINITY]
+}
+
+/// A weak layer below path weight `weak_below`, split where its colour
+/// spreads more than `weak_spread`.
+const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
+    [weak_below, weak_spread]
 }
 
 /// Rungs from the least error (rung 0, today's default) to the cheapest, all
 /// at full resolution, for a governor to step down when a frame would miss
 /// its budget. Measured speed against error at 1920x1080 and 1280x720 over
-/// the intro: docs/performance.md, "A ladder of quality" and "The layered
-/// fill" (rungs 6, 7, 8, 10 and 12 have a weak layer; the rungs with a depth
-/// cap of 4 and with hard span 2 alone that it left out had more error than
-/// rung 6 and rung 8 for no less time).
+/// the intro: docs/performance.md, "A ladder of quality", "The layered
+/// fill" and "Splitting where the weak layer varies". Rungs 6, 7, 8, 10
+/// and 12 have a weak layer, split where it varies at rungs 6 and 7 (they
+/// replaced weak layers of 0.2 and 0.5 over whole squares: 0.8 to 1.5 dB
+/// more PSNR mean for 1 to 2 % more time); the rungs with a depth cap of 4
+/// and with hard span 2 alone that the layered fill left out had more error
+/// than rung 6 and rung 8 for no less time.
 pub const LADDER: [Quality; 13] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     [
-        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0, 0.0),
-        rung(HARD_SPAN, 4, W, D, 0.0, 0.0),
-        rung(HARD_SPAN, 8, W, D, 0.0, 0.0),
-        rung(HARD_SPAN, 8, 0.035, D, 0.0, 0.0),
-        rung(HARD_SPAN, 8, W, D, 0.2, 0.0),
-        rung(HARD_SPAN, 8, 0.05, D, 0.2, 0.0),
-        rung(HARD_SPAN, 8, W, D, 0.0, 0.2),
-        rung(HARD_SPAN, 8, W, D, 0.0, 0.5),
-        rung(HARD_SPAN, 8, 0.05, D, 0.2, 0.5),
-        rung(2, 8, 0.05, D, 0.3, 0.0),
-        rung(2, 8, 0.05, D, 0.0, 0.5),
+        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0, NO_WEAK),
+        rung(HARD_SPAN, 4, W, D, 0.0, NO_WEAK),
+        rung(HARD_SPAN, 8, W, D, 0.0, NO_WEAK),
+        rung(HARD_SPAN, 8, 0.035, D, 0.0, NO_WEAK),
+        rung(HARD_SPAN, 8, W, D, 0.2, NO_WEAK),
+        rung(HARD_SPAN, 8, 0.05, D, 0.2, NO_WEAK),
+        rung(HARD_SPAN, 8, W, D, 0.0, weak_split(0.5, 0.04)),
+        rung(HARD_SPAN, 8, W, D, 0.0, weak_split(0.5, 0.16)),
+        rung(HARD_SPAN, 8, 0.05, D, 0.2, weak(0.5)),
+        rung(2, 8, 0.05, D, 0.3, NO_WEAK),
+        rung(2, 8, 0.05, D, 0.0, weak(0.5)),
         // No depth cap: at 4 it saved no time over the intro and darkened
         // light trapped in the glass (docs/performance.md, "Rung 9").
-        rung(4, 8, 0.05, D, 0.0, 0.0),
-        rung(4, 8, 0.05, D, 0.0, 0.5),
+        rung(4, 8, 0.05, D, 0.0, NO_WEAK),
+        rung(4, 8, 0.05, D, 0.0, weak(0.5)),
     ]
 };
 

@@ -2,8 +2,8 @@
 //! square corners traced, then every square filled or split into four, the
 //! new corners of a level traced together, down to single pixels.
 
-use super::scratch::{Scratch, Square};
-use super::{classify, edge_agrees, mean_rgb, Fill, Settings, GRID, POINT_MARK};
+use super::scratch::{Queued, Scratch, Square};
+use super::{classify, edge_agrees, mean_rgb, weak_varies, Fill, Settings, GRID, POINT_MARK};
 use crate::features::Sample;
 use crate::simd::Real;
 use crate::tracer::{Layer, Stats, Tracer};
@@ -51,18 +51,18 @@ impl Refiner<'_> {
         let mut n_squares = 0;
         for (y0, y1) in spans(grid_h, square) {
             for (x0, x1) in spans(grid_w, square) {
-                s.squares[n_squares] = Square { x0: x0 as u8, y0: y0 as u8, x1: x1 as u8, y1: y1 as u8 };
+                let square = Square { x0: x0 as u8, y0: y0 as u8, x1: x1 as u8, y1: y1 as u8 };
+                s.squares[n_squares] = Queued { square, weak_from: square };
                 n_squares += 1;
             }
         }
         // Trace a level's points, then fill or split its squares, until every
         // square is filled or down to pixels. With a weak layer, the points
-        // after level 0 trace the strong layer only.
+        // after level 0 may trace the strong layer only.
         let layered = self.tracer.limits().weak_below > 0.0 && square > 1;
         let mut level0 = true;
         loop {
-            let grid = (!level0 && layered).then_some(Grid { square, w: grid_w, h: grid_h });
-            self.trace::<R>(s, n_todo, grid, stats);
+            self.trace::<R>(s, n_todo, !level0 && layered, stats);
             level0 = false;
             if n_squares == 0 {
                 break;
@@ -80,26 +80,34 @@ impl Refiner<'_> {
     /// the next level (in their place) and the number of points they queued.
     #[inline(always)]
     fn refine_level<R: Real>(&mut self, s: &mut Scratch, n: usize) -> (usize, usize) {
-        let (mut n_next, mut n_todo) = (0, 0);
+        let mut n_todo = 0;
+        let limits = self.tracer.limits();
+        // Only a weak layer with a spread to split at can split a square.
+        let weak_splits = limits.weak_below > 0.0 && limits.weak_spread.is_finite();
+        let mut n_next = 0;
         for i in 0..n {
-            let r = s.squares[i];
+            let Queued { square: r, weak_from } = s.squares[i];
             let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
             if w <= 1 && h <= 1 {
                 continue;
             }
             let at = |x: u8, y: u8| &s.samples[y as usize * GRID + x as usize];
             let c = [at(r.x0, r.y0), at(r.x1, r.y0), at(r.x0, r.y1), at(r.x1, r.y1)];
-            match classify(self.settings.rule, self.settings.spans, c, w.max(h) as u32) {
+            let span = w.max(h) as u32;
+            // Only corners traced in full know their weak layer.
+            let weak_split = weak_splits && weak_from == r && weak_varies(limits.weak_spread, c, span);
+            match if weak_split { Fill::Split } else { classify(self.settings.rule, self.settings.spans, c, span) } {
                 Fill::Flat => self.fill_flat(r, c[0].rgb),
                 Fill::Bilinear => self.fill_bilinear::<R>(r, c),
                 Fill::Textured => self.fill_textured::<R>(r, c),
                 Fill::Split => {
                     let means = self.edge_means(r, c);
-                    self.split(s, r, means, &mut n_next, &mut n_todo);
+                    let weak_from = (!weak_split).then_some(weak_from);
+                    self.split(s, r, weak_from, means, &mut n_next, &mut n_todo);
                 }
             }
         }
-        // Only the squares queued: swapping the whole arrays would move 34 KB.
+        // Only the squares queued: swapping the whole arrays would move 68 KB.
         s.squares[..n_next].copy_from_slice(&s.next[..n_next]);
         (n_next, n_todo)
     }
@@ -122,9 +130,10 @@ impl Refiner<'_> {
 
     /// Splits square `r` into its (up to four) children in `s.next`, and
     /// queues their new corners: the edge midpoints (except those given a
-    /// `mean`) and the centre.
+    /// `mean`) and the centre. Their weak layer comes from the corners of
+    /// `weak_from`, or with `None` from their whole trees.
     #[inline(always)]
-    fn split(&mut self, s: &mut Scratch, r: Square, mean: [Option<u32>; 4], n_next: &mut usize, n_todo: &mut usize) {
+    fn split(&mut self, s: &mut Scratch, r: Square, weak_from: Option<Square>, mean: [Option<u32>; 4], n_next: &mut usize, n_todo: &mut usize) {
         let (w, h) = (r.x1 - r.x0, r.y1 - r.y0);
         let mx = if w >= 2 { Some((r.x0 + r.x1) / 2) } else { None };
         let my = if h >= 2 { Some((r.y0 + r.y1) / 2) } else { None };
@@ -134,19 +143,20 @@ impl Refiner<'_> {
         let ys = [(r.y0, my.unwrap_or(r.y1)), (my.unwrap_or(r.y1), r.y1)];
         for (y0, y1) in ys.into_iter().take(1 + my.is_some() as usize) {
             for (x0, x1) in xs.into_iter().take(1 + mx.is_some() as usize) {
-                s.next[*n_next] = Square { x0, y0, x1, y1 };
+                let square = Square { x0, y0, x1, y1 };
+                s.next[*n_next] = Queued { square, weak_from: weak_from.unwrap_or(square) };
                 *n_next += 1;
             }
         }
         for (at, mean) in mids.into_iter().zip(mean) {
             match (at, mean) {
                 (Some((x, y)), Some(rgb)) => self.put(x as usize, y as usize, rgb),
-                (Some((x, y)), None) => s.want(x as usize, y as usize, n_todo),
+                (Some((x, y)), None) => s.want_layer(x as usize, y as usize, n_todo, weak_from),
                 (None, _) => {}
             }
         }
         if let (Some(x), Some(y)) = (mx, my) {
-            s.want(x as usize, y as usize, n_todo);
+            s.want_layer(x as usize, y as usize, n_todo, weak_from);
         }
     }
 
@@ -159,61 +169,67 @@ impl Refiner<'_> {
     }
 
     /// Traces the `n` grid points queued in `s.todo` and stores their
-    /// samples: their whole ray trees, or with `grid` (a refinement level
-    /// of a layered fill) their strong layer, the weak one taken bilinearly
-    /// from the level-0 corners of the square of `grid` that holds them.
+    /// samples: their whole ray trees, or with `layered` (a refinement level
+    /// of a layered fill) the whole trees of those queued so and the strong
+    /// layer of the rest, their weak one taken bilinearly from the corners
+    /// of the square each was queued with.
     #[inline(always)]
-    fn trace<R: Real>(&self, s: &mut Scratch, n: usize, grid: Option<Grid>, stats: &mut Stats) {
+    fn trace<R: Real>(&self, s: &mut Scratch, n: usize, layered: bool, stats: &mut Stats) {
         if n == 0 {
             return;
         }
-        for (p, &i) in s.points[..n].iter_mut().zip(&s.todo[..n]) {
+        let Scratch { samples, todo, weak_from, order, points, traced, weak, .. } = s;
+        // The whole trees first, then the strong layers, each in queue order;
+        // without a spread to split at, every point takes the strong layer.
+        let split = layered && self.tracer.limits().weak_spread.is_finite();
+        let mut n_full = if layered { 0 } else { n };
+        if split {
+            for &i in todo[..n].iter().filter(|&&i| weak_from[i as usize].is_none()) {
+                order[n_full] = i;
+                n_full += 1;
+            }
+        }
+        let mut k = n_full;
+        let order: &[u16] = if split {
+            for &i in &todo[..n] {
+                if let Some(from) = weak_from[i as usize] {
+                    weak[k - n_full] = weak_at(samples, from, i as usize % GRID, i as usize / GRID);
+                    order[k] = i;
+                    k += 1;
+                }
+            }
+            &order[..n]
+        } else {
+            if layered {
+                for (w, &i) in weak.iter_mut().zip(&todo[..n]) {
+                    let from = weak_from[i as usize].unwrap_or_default();
+                    *w = weak_at(samples, from, i as usize % GRID, i as usize / GRID);
+                }
+            }
+            &todo[..n]
+        };
+        for (p, &i) in points[..n].iter_mut().zip(order) {
             let (gx, gy) = (i as usize % GRID, i as usize / GRID);
             *p = ((self.x as usize + gx) as u16, (self.y as usize + gy) as u16);
         }
-        let layer = match grid {
-            None => Layer::Full,
-            Some(g) => {
-                for (weak, &i) in s.weak[..n].iter_mut().zip(&s.todo[..n]) {
-                    *weak = g.weak_at(&s.samples, i as usize % GRID, i as usize / GRID);
-                }
-                Layer::Strong(&s.weak[..n])
-            }
-        };
-        self.tracer.trace_in::<R>(&s.points[..n], layer, &mut s.traced[..n], stats);
-        for (&i, t) in s.todo[..n].iter().zip(&s.traced[..n]) {
-            s.samples[i as usize] = *t;
+        let (full, strong) = traced[..n].split_at_mut(n_full);
+        self.tracer.trace_in::<R>(&points[..n_full], Layer::Full, full, stats);
+        self.tracer.trace_in::<R>(&points[n_full..n], Layer::Strong(&weak[..n - n_full]), strong, stats);
+        for (&i, t) in order.iter().zip(&traced[..n]) {
+            samples[i as usize] = *t;
         }
     }
 }
 
-/// The level-0 squares of a block of `w × h` grid steps, `square` pixels a side.
-#[derive(Clone, Copy)]
-struct Grid {
-    square: usize,
-    w: usize,
-    h: usize,
-}
-
-impl Grid {
-    /// The corners `(a, b)` of the square holding grid coordinate `g` along an
-    /// axis `extent` steps long, and `g`'s place between them, 0 to 1. A
-    /// coordinate on a corner belongs to the square it starts (the last one
-    /// at the block's end); either square gives it the same weights there.
-    fn between(&self, g: usize, extent: usize) -> (usize, usize, f32) {
-        let i = if extent == 0 { 0 } else { (g / self.square).min((extent - 1) / self.square) };
-        let (a, b) = (i * self.square, (i * self.square + self.square).min(extent));
-        (a, b, if b > a { (g - a) as f32 / (b - a) as f32 } else { 0.0 })
-    }
-
-    /// The weak layer's colour at grid point `(gx, gy)`: bilinear between the
-    /// level-0 corners of its square in `samples`.
-    fn weak_at(&self, samples: &[Sample], gx: usize, gy: usize) -> [f32; 3] {
-        let ((x0, x1, fx), (y0, y1, fy)) = (self.between(gx, self.w), self.between(gy, self.h));
-        let at = |x: usize, y: usize| samples[y * GRID + x].weak;
-        let c = [at(x0, y0), at(x1, y0), at(x0, y1), at(x1, y1)];
-        // `a (1 - f) + b f` is exactly `a` at 0 and `b` at 1.
-        let lerp = |a: f32, b: f32, f: f32| a * (1.0 - f) + b * f;
-        core::array::from_fn(|k| lerp(lerp(c[0][k], c[1][k], fx), lerp(c[2][k], c[3][k], fx), fy))
-    }
+/// The weak layer's colour at grid point `(gx, gy)`: bilinear between the
+/// corners of square `from` in `samples`, which holds the point.
+fn weak_at(samples: &[Sample], from: Square, gx: usize, gy: usize) -> [f32; 3] {
+    let between = |g: usize, a: u8, b: u8| if b > a { (g - a as usize) as f32 / (b - a) as f32 } else { 0.0 };
+    let (fx, fy) = (between(gx, from.x0, from.x1), between(gy, from.y0, from.y1));
+    let at = |x: u8, y: u8| samples[y as usize * GRID + x as usize].weak;
+    let c = [at(from.x0, from.y0), at(from.x1, from.y0), at(from.x0, from.y1), at(from.x1, from.y1)];
+    // `a (1 - f) + b f` is exactly `a` at 0 and `b` at 1, so two squares
+    // sharing an edge give its points the same colour.
+    let lerp = |a: f32, b: f32, f: f32| a * (1.0 - f) + b * f;
+    core::array::from_fn(|k| lerp(lerp(c[0][k], c[1][k], fx), lerp(c[2][k], c[3][k], fx), fy))
 }

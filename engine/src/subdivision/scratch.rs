@@ -7,12 +7,21 @@ use crate::features::Sample;
 
 /// A square of the point grid, corners inclusive (narrower at the right and
 /// bottom edges of a frame whose size is not a multiple of the square size).
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(super) struct Square {
     pub(super) x0: u8,
     pub(super) y0: u8,
     pub(super) x1: u8,
     pub(super) y1: u8,
+}
+
+/// A square waiting to be filled or split, and the square whose corners
+/// its weak layer is interpolated from (itself when its corners trace the
+/// whole tree: a level-0 square, or one split where the weak layer varies).
+#[derive(Clone, Copy, Debug, Default)]
+pub(super) struct Queued {
+    pub(super) square: Square,
+    pub(super) weak_from: Square,
 }
 
 /// Per-thread working memory for [`super::render_band`]; allocate once, reuse.
@@ -21,10 +30,15 @@ pub struct Scratch {
     /// `stamp[i] == generation` when grid point `i` is traced for this block.
     stamp: [u32; GRID * GRID],
     generation: u32,
-    pub(super) squares: [Square; GRID * GRID],
-    pub(super) next: [Square; GRID * GRID],
+    pub(super) squares: [Queued; GRID * GRID],
+    pub(super) next: [Queued; GRID * GRID],
     /// Grid indices waiting to be traced, their pixel coordinates and results.
     pub(super) todo: [u16; GRID * GRID],
+    /// Per grid index queued in a layered fill's refinement: the square its
+    /// weak layer is interpolated from, or none to trace its whole tree.
+    pub(super) weak_from: [Option<Square>; GRID * GRID],
+    /// `todo` in the order traced: the whole trees first.
+    pub(super) order: [u16; GRID * GRID],
     pub(super) points: [(u16, u16); GRID * GRID],
     pub(super) traced: [Sample; GRID * GRID],
     /// The weak layer's colour given to the points waiting in `todo`.
@@ -47,9 +61,11 @@ impl Scratch {
             samples: [Sample::default(); GRID * GRID],
             stamp: [0; GRID * GRID],
             generation: 0,
-            squares: [Square::default(); GRID * GRID],
-            next: [Square::default(); GRID * GRID],
+            squares: [Queued::default(); GRID * GRID],
+            next: [Queued::default(); GRID * GRID],
             todo: [0; GRID * GRID],
+            weak_from: [None; GRID * GRID],
+            order: [0; GRID * GRID],
             done: [0; GRID * GRID],
             n_done: 0,
             points: [(0, 0); GRID * GRID],
@@ -77,6 +93,20 @@ impl Scratch {
             *n += 1;
             self.done[self.n_done] = i as u16;
             self.n_done += 1;
+        }
+    }
+
+    /// [`Scratch::want`] for a refinement point of a layered fill, whose
+    /// weak layer comes from the corners of `weak_from`, or with `None` from
+    /// its own whole tree, which wins when two squares queue the point.
+    pub(super) fn want_layer(&mut self, gx: usize, gy: usize, n: &mut usize, weak_from: Option<Square>) {
+        let i = gy * GRID + gx;
+        if self.stamp[i] != self.generation {
+            self.want(gx, gy, n);
+            self.weak_from[i] = weak_from;
+        } else if weak_from.is_none() {
+            // Harmless for a point traced already: only queued ones are read.
+            self.weak_from[i] = None;
         }
     }
 

@@ -73,6 +73,19 @@ fn edge_midpoints_between_agreeing_corners_are_their_mean() {
     assert_eq!(mean_rgb(0x123456, 0x123456), 0x123456);
 }
 
+#[test]
+fn the_weak_layer_splits_where_its_colour_spreads_beyond_the_tolerance() {
+    let with_weak = |weak: [f32; 3]| Sample { weak, ..sample(0x102030, 1, 1, 7) };
+    let (a, b) = (with_weak([0.1, 0.2, 0.3]), with_weak([0.1, 0.25, 0.3]));
+    // A spread of 0.05 in green, with an identical strong layer.
+    assert!(weak_varies(0.04, [a, a, b, a].each_ref(), 8));
+    assert!(!weak_varies(0.06, [a, a, b, a].each_ref(), 8), "within the tolerance");
+    assert!(!weak_varies(0.04, [a, a, a, a].each_ref(), 8), "no spread");
+    assert!(weak_varies(0.04, [a, a, b, a].each_ref(), WEAK_SPAN + 1));
+    assert!(!weak_varies(0.04, [a, a, b, a].each_ref(), WEAK_SPAN), "squares of WEAK_SPAN interpolate it");
+    assert!(!weak_varies(f32::INFINITY, [a, with_weak([1e30; 3]), b, a].each_ref(), 8), "an infinite tolerance never splits");
+}
+
 fn thesis_frame(w: u32, h: u32) -> Frame<'static> {
     Frame::new(&Scene::thesis(), &[], w, h)
 }

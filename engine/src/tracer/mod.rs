@@ -63,11 +63,18 @@ pub struct Limits {
     /// weak one bilinearly from the square's corners. 0 traces every point
     /// in full.
     pub weak_below: f32,
+    /// Largest spread of the weak layer's linear colour over the corners of
+    /// a square that the layered fill interpolates: a square whose corners
+    /// (traced in full) differ by more in a channel is split, and its new
+    /// corners trace their whole trees too, down to squares of
+    /// [`crate::subdivision::WEAK_SPAN`] pixels. Infinite interpolates the
+    /// weak layer over the whole square.
+    pub weak_spread: f32,
 }
 
 impl Default for Limits {
     fn default() -> Self {
-        Limits { max_depth: MAX_DEPTH, min_weight: MIN_RAY_WEIGHT, soft_below: 0.0, weak_below: 0.0 }
+        Limits { max_depth: MAX_DEPTH, min_weight: MIN_RAY_WEIGHT, soft_below: 0.0, weak_below: 0.0, weak_spread: f32::INFINITY }
     }
 }
 /// A lit point has light state 2 when that light's specular term adds more
