@@ -78,6 +78,11 @@ impl Refiner<'_> {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.fill_last_column(r);
+        match x_end + 1 - r.x0 as usize {
+            2 => return self.fill_rows_packed::<R, N, S, 2>(r, c, shade, [inv_w, inv_h]),
+            4 => return self.fill_rows_packed::<R, N, S, 4>(r, c, shade, [inv_w, inv_h]),
+            _ => {}
+        }
         let lanes = R::gather(|i| i as f32);
         for gy in self.fill_rows(r) {
             let fy = (gy - r.y0 as usize) as f32 * inv_h;
@@ -103,6 +108,37 @@ impl Refiner<'_> {
                 }
                 x0 += LANES;
             }
+        }
+    }
+}
+
+impl Refiner<'_> {
+    /// [`Refiner::fill_with`] for a square whose rows are `COLS` pixels, half
+    /// a packet or less: as many rows a packet as fit, each lane taking
+    /// the same operations as in a packet of one row, so the same colours
+    /// (small squares are most of the fills in glass and mirrors).
+    #[inline(always)]
+    fn fill_rows_packed<R: Real, const N: usize, S: Shade<N>, const COLS: usize>(&mut self, r: Square, c: [[f32; N]; 4], shade: S, [inv_w, inv_h]: [f32; 2]) {
+        let (rows, cols) = (self.fill_rows(r), COLS);
+        let per_packet = LANES / cols;
+        let fx = R::gather(|i| (i % cols) as f32) * R::splat(inv_w);
+        let mut gy = rows.start;
+        while gy < rows.end {
+            let n_rows = (rows.end - gy).min(per_packet);
+            // Spare lanes repeat the last row; they are not stored.
+            let fy = R::gather(|i| ((gy + (i / cols).min(n_rows - 1)) - r.y0 as usize) as f32 * inv_h);
+            let mut channels = [fx; N];
+            for k in 0..N {
+                let left = R::splat(c[0][k]) + R::splat(c[2][k] - c[0][k]) * fy;
+                let right = R::splat(c[1][k]) + R::splat(c[3][k] - c[1][k]) * fy;
+                channels[k] = left + (right - left) * fx;
+            }
+            let rgb = shade.shade(&channels);
+            let x = self.x as usize + r.x0 as usize;
+            for (i, &v) in rgb.iter().enumerate().take(n_rows * cols) {
+                self.out[(gy + i / cols) * self.width + x + i % cols] = v;
+            }
+            gy += n_rows;
         }
     }
 }
