@@ -78,7 +78,10 @@ impl Refiner<'_> {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.fill_last_column(r);
+        // Only the bilinear fill: the textured one's ten channels would add
+        // about 1 KB to the 64 KiB build for the fewer small squares it fills.
         match x_end + 1 - r.x0 as usize {
+            _ if N != 3 => {}
             2 => return self.fill_rows_packed::<R, N, S, 2>(r, c, shade, [inv_w, inv_h]),
             4 => return self.fill_rows_packed::<R, N, S, 4>(r, c, shade, [inv_w, inv_h]),
             _ => {}

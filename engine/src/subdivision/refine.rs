@@ -212,9 +212,10 @@ impl Refiner<'_> {
             let (gx, gy) = (i as usize % GRID, i as usize / GRID);
             *p = ((self.x as usize + gx) as u16, (self.y as usize + gy) as u16);
         }
-        let (full, strong) = traced[..n].split_at_mut(n_full);
-        self.tracer.trace_in::<R>(&points[..n_full], Layer::Full, full, stats);
-        self.tracer.trace_in::<R>(&points[n_full..n], Layer::Strong(&weak[..n - n_full]), strong, stats);
+        // One call site: the tracer is inlined here, once per instruction set.
+        for (range, layer) in [(0..n_full, Layer::Full), (n_full..n, Layer::Strong(&weak[..n - n_full]))] {
+            self.tracer.trace_in::<R>(&points[range.clone()], layer, &mut traced[range], stats);
+        }
         for (&i, t) in order.iter().zip(&traced[..n]) {
             samples[i as usize] = *t;
         }
