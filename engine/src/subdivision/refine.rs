@@ -8,17 +8,23 @@ use crate::features::Sample;
 use crate::simd::Real;
 use crate::tracer::{Layer, Stats, Tracer};
 
-/// Corner coordinates along one axis of a block: multiples of the square size,
-/// and the block's last point.
-fn corners(extent: usize, square: usize) -> impl Iterator<Item = usize> {
-    (0..extent).step_by(square).chain(core::iter::once(extent))
+/// Corner coordinates along one axis of a block, into `out`: multiples of
+/// the square size, and the block's last point; their number. (Plain loops:
+/// the iterator chains they replace cost about 2 % of a cheap frame.)
+fn corners(extent: usize, square: usize, out: &mut [u8; GRID]) -> usize {
+    let (mut n, mut c) = (0, 0);
+    while c < extent {
+        out[n] = c as u8;
+        (n, c) = (n + 1, c + square);
+    }
+    out[n] = extent as u8;
+    n + 1
 }
 
-/// Consecutive corner pairs: the squares along one axis (one degenerate span
-/// `(0, 0)` for a block one pixel wide).
-fn spans(extent: usize, square: usize) -> impl Iterator<Item = (usize, usize)> {
-    let ends = corners(extent, square).skip(1).chain((extent == 0).then_some(0));
-    corners(extent, square).zip(ends)
+/// The squares along one axis from its `n` corners: consecutive pairs (one
+/// degenerate square `(0, 0)` for a block one pixel wide).
+fn spans(corners: &[u8; GRID], n: usize) -> impl Iterator<Item = (u8, u8)> + '_ {
+    (0..n.max(2) - 1).map(move |i| (corners[i], corners[(i + 1).min(n - 1)]))
 }
 
 /// One block being refined: its place in the frame and the band's pixels.
@@ -42,16 +48,18 @@ impl Refiner<'_> {
         s.begin_block(carried);
         let square = self.settings.square_side() as usize;
         // Level 0: the corners of every square.
+        let (mut xs, mut ys) = ([0; GRID], [0; GRID]);
+        let (nx, ny) = (corners(grid_w, square, &mut xs), corners(grid_h, square, &mut ys));
         let mut n_todo = 0;
-        for gy in corners(grid_h, square) {
-            for gx in corners(grid_w, square) {
-                s.want(gx, gy, &mut n_todo);
+        for &gy in &ys[..ny] {
+            for &gx in &xs[..nx] {
+                s.want(gx as usize, gy as usize, &mut n_todo);
             }
         }
         let mut n_squares = 0;
-        for (y0, y1) in spans(grid_h, square) {
-            for (x0, x1) in spans(grid_w, square) {
-                let square = Square { x0: x0 as u8, y0: y0 as u8, x1: x1 as u8, y1: y1 as u8 };
+        for (y0, y1) in spans(&ys, ny) {
+            for (x0, x1) in spans(&xs, nx) {
+                let square = Square { x0, y0, x1, y1 };
                 s.squares[n_squares] = Queued { square, weak_from: square };
                 n_squares += 1;
             }
