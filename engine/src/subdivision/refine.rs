@@ -9,8 +9,8 @@ use crate::simd::Real;
 use crate::tracer::{Layer, Stats, Tracer};
 
 /// Corner coordinates along one axis of a block, into `out`: multiples of
-/// the square size, and the block's last point; their number. (Plain loops:
-/// the iterator chains they replace cost about 2 % of a cheap frame.)
+/// the square size, and the block's last point; their number. (A plain
+/// loop: iterator chains here cost about 2 % of a cheap frame's instructions.)
 fn corners(extent: usize, square: usize, out: &mut [u8; GRID]) -> usize {
     let (mut n, mut c) = (0, 0);
     while c < extent {
@@ -88,11 +88,10 @@ impl Refiner<'_> {
     /// the next level (in their place) and the number of points they queued.
     #[inline(always)]
     fn refine_level<R: Real>(&mut self, s: &mut Scratch, n: usize) -> (usize, usize) {
-        let mut n_todo = 0;
+        let (mut n_next, mut n_todo) = (0, 0);
         let limits = self.tracer.limits();
         // Only a weak layer with a spread to split at can split a square.
         let weak_splits = limits.weak_below > 0.0 && limits.weak_spread.is_finite();
-        let mut n_next = 0;
         for i in 0..n {
             let Queued { square: r, weak_from } = s.squares[i];
             let (w, h) = ((r.x1 - r.x0) as usize, (r.y1 - r.y0) as usize);
