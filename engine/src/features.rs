@@ -263,10 +263,11 @@ impl<R: Real> Trail<R> {
         self.soft = R::select(surface, self.soft.mix_bits(lights.soft.value_as_bits()), self.soft);
     }
 
-    /// The samples of the first `out.len()` lanes; `color` is their total
-    /// linear colour, `rgb` its encoding, `weak` the weak layer's part of it.
+    /// The samples of the first `at.len()` lanes, lane `i` into
+    /// `out[at[i]]`; `color` is their total linear colour, `rgb` its
+    /// encoding, `weak` the weak layer's part of it.
     #[inline(always)]
-    pub(crate) fn samples(&self, rgb: &[u32; LANES], color: V3<R>, weak: V3<R>, out: &mut [Sample]) {
+    pub(crate) fn samples(&self, rgb: &[u32; LANES], color: V3<R>, weak: V3<R>, out: &mut [Sample], at: &[u16]) {
         // The inverse of `compose`.
         let rest = color - self.base.mul_v(self.base_factor);
         let arrays = |v: V3<R>| [v.x.to_array(), v.y.to_array(), v.z.to_array()];
@@ -274,8 +275,8 @@ impl<R: Real> Trail<R> {
         let weak = arrays(weak);
         let bits = |v: R| v.to_array().map(f32::to_bits);
         let (ids, lights, cell, detail, soft) = (bits(self.ids), bits(self.lights), bits(self.cell), bits(self.detail), bits(self.soft));
-        for (i, s) in out.iter_mut().enumerate() {
-            *s = Sample {
+        for (i, &to) in at.iter().enumerate() {
+            out[to as usize] = Sample {
                 rgb: rgb[i],
                 ids: ids[i],
                 lights: lights[i],

@@ -185,7 +185,7 @@ impl Refiner<'_> {
         if n == 0 {
             return;
         }
-        let Scratch { samples, todo, weak_from, order, points, traced, weak, .. } = s;
+        let Scratch { samples, todo, weak_from, order, points, weak, .. } = s;
         // The whole trees first, then the strong layers, each in queue order;
         // without a spread to split at, every point takes the strong layer.
         let split = layered && self.tracer.limits().weak_spread.is_finite();
@@ -220,11 +220,9 @@ impl Refiner<'_> {
             *p = ((self.x as usize + gx) as u16, (self.y as usize + gy) as u16);
         }
         // One call site: the tracer is inlined here, once per instruction set.
+        // Samples go straight to their grid points.
         for (range, layer) in [(0..n_full, Layer::Full), (n_full..n, Layer::Strong(&weak[..n - n_full]))] {
-            self.tracer.trace_in::<R>(&points[range.clone()], layer, &mut traced[range], stats);
-        }
-        for (&i, t) in order.iter().zip(&traced[..n]) {
-            samples[i as usize] = *t;
+            self.tracer.trace_in::<R>(&points[range.clone()], layer, samples, &order[range], stats);
         }
     }
 }

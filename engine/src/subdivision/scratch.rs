@@ -32,7 +32,7 @@ pub struct Scratch {
     generation: u32,
     pub(super) squares: [Queued; GRID * GRID],
     pub(super) next: [Queued; GRID * GRID],
-    /// Grid indices waiting to be traced, their pixel coordinates and results.
+    /// Grid indices waiting to be traced and their pixel coordinates.
     pub(super) todo: [u16; GRID * GRID],
     /// Per grid index queued in a layered fill's refinement: the square its
     /// weak layer is interpolated from, or none to trace its whole tree.
@@ -40,7 +40,6 @@ pub struct Scratch {
     /// `todo` in the order traced: the whole trees first.
     pub(super) order: [u16; GRID * GRID],
     pub(super) points: [(u16, u16); GRID * GRID],
-    pub(super) traced: [Sample; GRID * GRID],
     /// The weak layer's colour given to the points waiting in `todo`.
     pub(super) weak: [[f32; 3]; GRID * GRID],
     /// Every grid index traced for the current block (including the carried
@@ -69,7 +68,6 @@ impl Scratch {
             done: [0; GRID * GRID],
             n_done: 0,
             points: [(0, 0); GRID * GRID],
-            traced: [Sample::default(); GRID * GRID],
             weak: [[0.0; 3]; GRID * GRID],
         }
     }

@@ -167,14 +167,14 @@ pub(crate) enum Layer<'a> {
 const STACK: usize = MAX_DEPTH as usize + 2;
 
 impl Tracer {
-    /// Traces the centres of pixels `points` into `out` (same length) in the
-    /// lanes `R` that [`crate::Isa::run`] picked, with the signatures the
-    /// subdivision compares, tracing the ray trees' `layer`. The result is
-    /// the same for every `R`.
+    /// Traces the centres of pixels `points` into `out[at[k]]` for point `k`
+    /// (`at` as long as `points`) in the lanes `R` that [`crate::Isa::run`]
+    /// picked, with the signatures the subdivision compares, tracing the ray
+    /// trees' `layer`. The result is the same for every `R`.
     #[inline(always)]
-    pub(crate) fn trace_in<R: Real>(&self, points: &[(u16, u16)], layer: Layer<'_>, out: &mut [Sample], stats: &mut Stats) {
-        debug_assert_eq!(points.len(), out.len());
-        for (k, (p, o)) in points.chunks(LANES).zip(out.chunks_mut(LANES)).enumerate() {
+    pub(crate) fn trace_in<R: Real>(&self, points: &[(u16, u16)], layer: Layer<'_>, out: &mut [Sample], at: &[u16], stats: &mut Stats) {
+        debug_assert_eq!(points.len(), at.len());
+        for (k, (p, o)) in points.chunks(LANES).zip(at.chunks(LANES)).enumerate() {
             // A short last packet repeats its last point in the spare lanes.
             let lane = |i: usize| i.min(p.len() - 1);
             let px = core::array::from_fn(|i| p[lane(i)].0 as f32);
@@ -184,7 +184,7 @@ impl Tracer {
                 Layer::Strong(weak) => Some(V3::gather(|i| Vec3::from_array(weak[k * LANES + lane(i)]))),
             };
             let (rgb, color, weak, trail) = self.trace_lanes::<R, true>(px, py, o.len(), weak_given, stats);
-            trail.samples(&rgb, color, weak, o);
+            trail.samples(&rgb, color, weak, out, o);
         }
     }
 
@@ -233,7 +233,7 @@ impl Tracer {
         let ray = Ray { origin: V3::<Portable>::splat(origin), dir: V3::splat(dir.normalize_or_zero()) };
         let (color, weak, trail) = self.trace_tree::<Portable, true>(ray, EVERYWHERE, false, &mut stats);
         let mut sample = [Sample::default()];
-        trail.samples(&resolve_packed(color, self.fade), color, weak, &mut sample);
+        trail.samples(&resolve_packed(color, self.fade), color, weak, &mut sample, &[0]);
         // All eight lanes traced the same ray: keep one lane's counts.
         let per_lane = |n: u64| n / LANES as u64;
         let stats = Stats { shadow: per_lane(stats.shadow), reflected: per_lane(stats.reflected), refracted: per_lane(stats.refracted), ..stats };
