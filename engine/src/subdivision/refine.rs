@@ -186,33 +186,21 @@ impl Refiner<'_> {
             return;
         }
         let Scratch { samples, todo, weak_from, order, points, weak, .. } = s;
-        // The whole trees first, then the strong layers, each in queue order;
-        // without a spread to split at, every point takes the strong layer.
-        let split = layered && self.tracer.limits().weak_spread.is_finite();
-        let mut n_full = if layered { 0 } else { n };
-        if split {
+        // On a layered level, the whole trees first, then the strong layers,
+        // each in queue order.
+        let mut n_full = n;
+        let order: &[u16] = if layered {
+            n_full = 0;
             for &i in todo[..n].iter().filter(|&&i| weak_from[i as usize].is_none()) {
                 order[n_full] = i;
                 n_full += 1;
             }
-        }
-        let mut k = n_full;
-        let order: &[u16] = if split {
-            for &i in &todo[..n] {
-                if let Some(from) = weak_from[i as usize] {
-                    weak[k - n_full] = weak_at(samples, from, i as usize % GRID, i as usize / GRID);
-                    order[k] = i;
-                    k += 1;
-                }
+            for (k, (&i, from)) in todo[..n].iter().filter_map(|i| Some((i, weak_from[*i as usize]?))).enumerate() {
+                weak[k] = weak_at(samples, from, i as usize % GRID, i as usize / GRID);
+                order[n_full + k] = i;
             }
             &order[..n]
         } else {
-            if layered {
-                for (w, &i) in weak.iter_mut().zip(&todo[..n]) {
-                    let from = weak_from[i as usize].unwrap_or_default();
-                    *w = weak_at(samples, from, i as usize % GRID, i as usize / GRID);
-                }
-            }
             &todo[..n]
         };
         for (p, &i) in points[..n].iter_mut().zip(order) {
