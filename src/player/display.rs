@@ -48,14 +48,26 @@ pub fn one_line(text: impl Display) -> String {
 /// screen whose pixels are not 24-bit true colour, the one format softbuffer
 /// writes: that is said plainly, with the depth it has and the one needed.
 pub fn surface_failure(error: &softbuffer::SoftBufferError) -> String {
-    if let Some(depth) = x11_depth().filter(|&d| d != 24 && d != 32) {
-        return format!("the display's colour depth is {depth} bits, which raytro cannot draw to; it needs a 24-bit (true colour) display");
+    if let Some(message) = unsupported_depth() {
+        return message;
     }
     let reason = match error {
         softbuffer::SoftBufferError::PlatformError(Some(message), _) => message.clone(),
         other => other.to_string(),
     };
     one_line(format!("cannot draw into the window: {reason}"))
+}
+
+/// Why the X display in `DISPLAY` cannot be drawn to, if its screen is not
+/// 24-bit true colour: asked before any window, because softbuffer may make
+/// a surface on such a screen and fail only frames later, once the intro
+/// (and its sound) has started. Not asked under Wayland.
+pub fn unsupported_depth() -> Option<String> {
+    if std::env::var_os("WAYLAND_DISPLAY").is_some_and(|w| !w.is_empty()) {
+        return None;
+    }
+    let depth = x11_depth().filter(|&d| d != 24 && d != 32)?;
+    Some(format!("the display's colour depth is {depth} bits, which raytro cannot draw to; it needs a 24-bit (true colour) display"))
 }
 
 /// The depth of the default screen of the X display in `DISPLAY`, asked on

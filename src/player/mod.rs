@@ -23,7 +23,7 @@ use crate::cli::{Play, Scale};
 use crate::intro::{Source, Watched};
 use crate::present::now_ns;
 use clock::Clock;
-use display::{headless, one_line, open_event_loop};
+use display::{headless, one_line, open_event_loop, unsupported_depth};
 use frame::OnShow;
 use meter::Meter;
 use raytro_engine::governor::Governor;
@@ -61,6 +61,9 @@ pub fn run(args: &Play, source: Source, timeline: Timeline, song: Arc<Song>) -> 
         Source::File(path) => Timelines::Watched(Watched::new(path.clone())?, path),
     };
     let event_loop = open_event_loop()?;
+    if let Some(message) = unsupported_depth() {
+        return Err(message);
+    }
     let display = event_loop.owned_display_handle();
     let context = Context::new(display.clone()).map_err(|e| headless(format!("cannot use the display: {e}")))?;
     let mut player = Player::new(args, timelines, display, context, Sound::start(song, &options));
