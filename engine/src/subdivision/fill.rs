@@ -113,9 +113,7 @@ impl Refiner<'_> {
             }
         }
     }
-}
 
-impl Refiner<'_> {
     /// [`Refiner::fill_with`] for a square whose rows are `COLS` pixels, half
     /// a packet or less: as many rows a packet as fit, each lane taking
     /// the same operations as in a packet of one row, so the same colours

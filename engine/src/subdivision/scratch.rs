@@ -40,7 +40,8 @@ pub struct Scratch {
     /// `todo` in the order traced: the whole trees first.
     pub(super) order: [u16; GRID * GRID],
     pub(super) points: [(u16, u16); GRID * GRID],
-    /// The weak layer's colour given to the points waiting in `todo`.
+    /// The weak layer's colour given to the points of `order` that trace
+    /// only the strong layer, in that order.
     pub(super) weak: [[f32; 3]; GRID * GRID],
     /// Every grid index traced for the current block (including the carried
     /// column), for the final pass.
