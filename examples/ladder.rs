@@ -8,7 +8,8 @@
 //!     cargo run --release --example ladder -- [--size WxH] [--step N] [--from A --to B] [--repeats N] [CONFIG ...]
 //!
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
-//! span), `fN` (soft span), `wX` (ray weight), `dN` (depth cap), `kX` (hard
+//! span), `fN` (soft span), `tN` (textured fill through curved glass
+//! up to N pixels), `wX` (ray weight), `dN` (depth cap), `kX` (hard
 //! features of paths weaker than X soft), `lX` (paths weaker than X in the
 //! weak layer of the layered fill), `eX` (split where the weak layer spreads
 //! more than X), `c0` (no containment culling: the same
@@ -41,6 +42,7 @@ fn parse(spec: &str) -> Result<Config, String> {
             "s" => c.settings.square = int()?,
             "h" => c.settings.spans.hard = int()?,
             "f" => c.settings.spans.soft = int()?,
+            "t" => c.settings.spans.curved = int()?,
             "w" => c.settings.limits.min_weight = real()?,
             "d" => c.settings.limits.max_depth = int()?,
             "k" => c.settings.limits.soft_below = real()?,

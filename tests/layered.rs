@@ -51,7 +51,10 @@ fn the_weak_layer_traces_fewer_rays_for_a_bounded_error() {
     for time in [20.5, 40.5, 45.5, 58.5] {
         let truth = reference(&t, time);
         for (rung, q) in LADDER.iter().enumerate().filter(|(_, q)| q.limits.weak_below > 0.0) {
-            let s = q.apply(&Settings::default());
+            // The weak layer alone: the textured fill follows no bent rays
+            // (tests/textured.rs measures that).
+            let mut s = q.apply(&Settings::default());
+            s.spans.curved = 0;
             let mut whole = s;
             whole.limits.weak_below = 0.0;
             let ((frame, stats), (whole_frame, whole_stats)) = (adaptive(&t, time, &s), adaptive(&t, time, &whole));

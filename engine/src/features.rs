@@ -7,7 +7,7 @@
 
 use crate::color::{encode, pack};
 use crate::simd::{Mask, Real, LANES};
-use crate::vec::V3;
+use crate::vec::{Ray, V3};
 use glam::Vec3;
 
 /// Id of rays that hit nothing; objects and lights have the ids of the
@@ -27,6 +27,14 @@ const SOFT_FAINT_SHADOW: u32 = 8;
 
 /// Seed of the texture-cell hash.
 const CELL_SEED: u32 = 0x811c_9dc5;
+/// What the detail hash takes at the textured node instead of its cell.
+const TEXTURED_NODE: u32 = 0x5eed_ce11;
+
+/// Path weight above which a textured plane can be a point's textured node.
+/// Where reflection and refraction add up to at most 1 (every material of
+/// the intro), at most one node of each level is this heavy: they form one
+/// chain from the primary ray, and its first textured plane is the heaviest.
+pub const TEXTURED_WEIGHT: f32 = 0.5;
 
 /// What the subdivision keeps of a traced point (thesis `SquarePoint`).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -37,11 +45,15 @@ pub struct Sample {
     pub ids: u32,
     /// State of each light at the primary hit, 2 bits per light.
     pub lights: u32,
-    /// Hash of the texture cell of the primary hit (0 on plain surfaces).
+    /// Hash of the texture cell of the point's textured node (0 where it has
+    /// none): the primary hit on a textured plane, or else the first plane
+    /// further down the tree that its path reaches with a weight above
+    /// [`TEXTURED_WEIGHT`] (the floor in a mirror or through glass).
     pub cell: u32,
     /// Hash of the hard features along the path that the thesis rule does
-    /// not see: shadows of opaque objects at every hit and texture cells of
-    /// secondary hits. The improved rule compares it instead of `lights`.
+    /// not see: shadows of opaque objects and texture cells at every hit but
+    /// the textured node's, whose place in the tree it marks. The improved
+    /// rule compares it instead of `lights`.
     pub detail: u32,
     /// Hash of the soft features along the path: facing each light,
     /// highlights and nearness to them, faint shadows cast through glass
@@ -49,17 +61,29 @@ pub struct Sample {
     /// them, or change little, so the improved rule resolves them only to a
     /// few pixels.
     pub soft: u32,
-    /// Id of the primary hit ([`MISS_ID`] for the sky).
+    /// Id of the textured node's plane ([`MISS_ID`] where there is none).
     pub object: u32,
     /// The linear colour is `base ∘ base_factor + rest` ([`compose`]), where
-    /// `base` is the primary hit's texture colour: the improved rule
-    /// interpolates the two smooth parts and re-evaluates the texture per pixel.
+    /// `base` is the textured node's checker colour and `base_factor` its
+    /// light times its path weight: the improved rule interpolates the two
+    /// smooth parts and re-evaluates the texture per pixel.
     pub base_factor: [f32; 3],
     pub rest: [f32; 3],
-    /// The primary hit's texture coordinates over its depth, and 1 / depth:
-    /// interpolated in screen space they are exact for planes.
-    pub texture_q: [f32; 3],
-    pub texture_w: f32,
+    /// The ray that reaches the textured node, unfolded: from the virtual eye
+    /// that sees the node straight (the eye, or its mirror image), in the
+    /// camera's direction through the pixel at depth 1, turned as the path
+    /// turned. Where the path meets only planes the eye is the same for all
+    /// pixels and the direction linear across the screen, so interpolated
+    /// between a square's corners and met with the plane per pixel it is
+    /// exact.
+    pub texture_origin: [f32; 3],
+    pub texture_dir: [f32; 3],
+    /// The textured node's point in checker cells, for the guard against
+    /// minification where the path bends ([`Sample::texture_curved`]).
+    pub texture_cells: [f32; 2],
+    /// The path to the textured node passed a sphere: the rays between a
+    /// square's corners are then not those of a pinhole camera.
+    pub texture_curved: bool,
     /// The part of the linear colour (included in `rest`) from the weak
     /// layer of the ray tree (see [`crate::tracer::Limits::weak_below`]):
     /// traced at a square's level-0 corners, interpolated between them.
@@ -74,12 +98,17 @@ pub(crate) enum RayKind {
     Refracted = 2,
 }
 
-/// The checker texture of a surface, for re-evaluating it per pixel.
+/// The checker texture of a plane, for re-evaluating it per pixel: its
+/// colours, its cells per unit, and the plane's centre, normal and axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct CheckerTexture {
     pub color: Vec3,
     pub color2: Vec3,
     pub inv_scale: f32,
+    pub center: Vec3,
+    pub normal: Vec3,
+    pub u: Vec3,
+    pub v: Vec3,
 }
 
 /// Whether the checker cell at texture coordinates `local` shows the second
@@ -176,7 +205,7 @@ fn bit<R: Real>(m: R::M, value: u32) -> R {
 }
 
 /// What a packet's ray tree leaves for the subdivision: signatures to
-/// compare, and the primary hit's texture and its light.
+/// compare, and each lane's textured node with its light.
 /// Signatures are `u32` bit patterns held in the lanes (see [`Real::mix_bits`]).
 pub(crate) struct Trail<R: Real> {
     ids: R,
@@ -184,11 +213,17 @@ pub(crate) struct Trail<R: Real> {
     cell: R,
     detail: R,
     soft: R,
+    /// The lanes whose textured node is found.
+    kept: R::M,
     object: [u32; LANES],
     base: V3<R>,
     base_factor: V3<R>,
-    texture_q: V3<R>,
-    texture_w: R,
+    origin: V3<R>,
+    dir: V3<R>,
+    cells: [R; 2],
+    curved: R::M,
+    /// Length of the primary ray's direction at depth 1 from the eye.
+    camera_scale: R,
 }
 
 impl<R: Real> Trail<R> {
@@ -197,7 +232,8 @@ impl<R: Real> Trail<R> {
         let zero = V3::zero();
         // The float 0.0 is the bit pattern 0.
         let none = R::splat(0.0);
-        Trail { ids: none, lights: none, cell: none, detail: none, soft: none, object: [MISS_ID; LANES], base: zero, base_factor: zero, texture_q: zero, texture_w: R::splat(0.0) }
+        let no_lanes = none.lt(none);
+        Trail { ids: none, lights: none, cell: none, detail: none, soft: none, kept: no_lanes, object: [MISS_ID; LANES], base: zero, base_factor: zero, origin: zero, dir: zero, cells: [none; 2], curved: no_lanes, camera_scale: none }
     }
 
     /// Mixes the object (or light, or [`MISS_ID`]) `id` that the `active`
@@ -214,27 +250,49 @@ impl<R: Real> Trail<R> {
         }
     }
 
-    /// Keeps the primary hit's texture for the textured fill: its colour,
-    /// its light factor, the texture coordinates `local_p` over the `depth`
-    /// along the view axis (which interpolate exactly on planes), and the
-    /// object hit, `id`.
+    /// The lanes of `candidates` (textured planes reached with a weight
+    /// above [`TEXTURED_WEIGHT`]) that have no textured node yet.
     #[inline(always)]
-    pub(crate) fn keep_primary(&mut self, surface: R::M, base: V3<R>, base_factor: V3<R>, local_p: V3<R>, depth: R, id: [u32; LANES]) {
-        let w = depth.recip();
-        self.base = V3::select(surface, base, V3::zero());
-        self.base_factor = V3::select(surface, base_factor, V3::zero());
-        self.texture_q = V3::select(surface, local_p * w, V3::zero());
-        self.texture_w = R::select(surface, w, R::splat(0.0));
-        self.object = id;
+    pub(crate) fn unkept(&self, candidates: R::M) -> R::M {
+        candidates & !self.kept
+    }
+
+    /// Keeps the primary rays' `forward_dot` (their direction along the
+    /// view axis): scaled by its inverse, a direction is the camera's
+    /// direction through its pixel at depth 1, which is linear across the
+    /// screen, and stays so through plane mirrors.
+    #[inline(always)]
+    pub(crate) fn keep_camera(&mut self, forward_dot: R) {
+        self.camera_scale = forward_dot.recip();
+    }
+
+    /// Keeps the node that `ray` (unfolded) reaches on the `kept` lanes as
+    /// their textured node: its checker colour `base`, its light
+    /// `base_factor` (times the path weight), its point in checker cells,
+    /// whether the path bent on the way (`curved`), and its plane `id`.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn keep_textured(&mut self, kept: R::M, ray: &Ray<R>, base: V3<R>, base_factor: V3<R>, cells: [R; 2], curved: R::M, id: [u32; LANES]) {
+        self.kept = self.kept | kept;
+        self.base = V3::select(kept, base, self.base);
+        self.base_factor = V3::select(kept, base_factor, self.base_factor);
+        self.origin = V3::select(kept, ray.origin, self.origin);
+        self.dir = V3::select(kept, ray.dir * self.camera_scale, self.dir);
+        self.cells = [0, 1].map(|k| R::select(kept, cells[k], self.cells[k]));
+        self.curved = (kept & curved) | (!kept & self.curved);
+        let bits = kept.bits();
+        self.object = core::array::from_fn(|i| if bits >> i & 1 != 0 { id[i] } else { self.object[i] });
     }
 
     /// Adds the features of a hit on the `surface` lanes. Thesis: light
     /// states of the primary hit. Improved rule: the texture cell of every
-    /// hit (`cells` on the `textured` lanes) and opaque shadows (hard),
-    /// terminators, highlights, nearness to them and shadows through glass
-    /// (soft).
+    /// hit (`cells` on the `textured` lanes; on the `kept` ones, where this is
+    /// the textured node, into `cell` and only its place into the detail)
+    /// and opaque shadows (hard), terminators, highlights, nearness to them
+    /// and shadows through glass (soft).
     #[inline(always)]
-    pub(crate) fn add_features(&mut self, surface: R::M, weak: R::M, kind: RayKind, cells: Option<[R; 3]>, textured: R::M, lights: &LightBits<R>) {
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn add_features(&mut self, surface: R::M, weak: R::M, kind: RayKind, cells: Option<[R; 3]>, textured: R::M, kept: R::M, lights: &LightBits<R>) {
         let zero = R::splat(0.0);
         // Weak lanes (see `Limits::soft_below`) keep their hard features soft.
         let hard = surface & !weak;
@@ -250,10 +308,10 @@ impl<R: Real> Trail<R> {
         };
         if kind == RayKind::Primary {
             self.lights = R::select(surface, lights.states.value_as_bits(), self.lights);
-            self.cell = R::select(surface, cell, self.cell);
-        } else {
-            self.detail = R::select(hard, self.detail.mix_bits(cell), self.detail);
         }
+        self.cell = R::select(kept, cell, self.cell);
+        let cell_or_place = R::select(kept, R::splat(f32::from_bits(TEXTURED_NODE)), cell);
+        self.detail = R::select(hard, self.detail.mix_bits(cell_or_place), self.detail);
         let shadows = (lights.occluded + R::splat(((kind as u32) << 16) as f32)).value_as_bits();
         self.detail = R::select(hard, self.detail.mix_bits(shadows), self.detail);
         if weak.any() {
@@ -271,7 +329,8 @@ impl<R: Real> Trail<R> {
         // The inverse of `compose`.
         let rest = color - self.base.mul_v(self.base_factor);
         let arrays = |v: V3<R>| [v.x.to_array(), v.y.to_array(), v.z.to_array()];
-        let (factor, rest, q, w) = (arrays(self.base_factor), arrays(rest), arrays(self.texture_q), self.texture_w.to_array());
+        let (factor, rest, origin, dir) = (arrays(self.base_factor), arrays(rest), arrays(self.origin), arrays(self.dir));
+        let (cells, curved) = (self.cells.map(|c| c.to_array()), self.curved.bits());
         let weak = arrays(weak);
         let bits = |v: R| v.to_array().map(f32::to_bits);
         let (ids, lights, cell, detail, soft) = (bits(self.ids), bits(self.lights), bits(self.cell), bits(self.detail), bits(self.soft));
@@ -286,8 +345,10 @@ impl<R: Real> Trail<R> {
                 object: self.object[i],
                 base_factor: [factor[0][i], factor[1][i], factor[2][i]],
                 rest: [rest[0][i], rest[1][i], rest[2][i]],
-                texture_q: [q[0][i], q[1][i], q[2][i]],
-                texture_w: w[i],
+                texture_origin: [origin[0][i], origin[1][i], origin[2][i]],
+                texture_dir: [dir[0][i], dir[1][i], dir[2][i]],
+                texture_cells: [cells[0][i], cells[1][i]],
+                texture_curved: curved >> i & 1 != 0,
                 weak: [weak[0][i], weak[1][i], weak[2][i]],
             };
         }

@@ -35,10 +35,9 @@ const LOWER_AFTER: u32 = 3;
 /// the step is learnt from them.
 const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
-/// measured at 1920x1080 over the intro (docs/performance.md, "The layered
-/// fill"; rungs 6 and 7 scaled by their ratio to the rungs they replaced,
-/// "Splitting where the weak layer varies").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.963, 0.928, 0.798, 0.572, 0.544, 0.456, 0.348, 0.328, 0.317, 0.255, 0.235, 0.172];
+/// measured at 1920x1080 over the intro (docs/performance.md, "The textured
+/// fill through mirrors and glass").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.916, 0.820, 0.586, 0.557, 0.508, 0.376, 0.348, 0.334, 0.292, 0.240];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
@@ -46,7 +45,7 @@ const SCALE_FIXED: f32 = 0.55;
 /// The rung the ladder lowers the scale at: the last, so that the costs
 /// keep falling along the list. Before the layered fill it was the rung of
 /// hard span 2 with soft weak paths (now 9): at 0.2 of rung 0's time it had
-/// 26.2 / 24.2 dB mean / worst at scale 0.35, hard span 4 (now 11) at 0.5
+/// 26.2 / 24.2 dB mean / worst at scale 0.35, hard span 4 (since left out) at 0.5
 /// 26.1 / 22.9, rung 0 at 0.25 25.9 / 23.2 (docs/performance.md, "The
 /// ladder governor"); the last rung is hard span 4 with a weak layer, which
 /// costs 0.73 of hard span 4 at full resolution for 0.0-0.2 dB.

@@ -71,7 +71,7 @@ const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 /// Rungs of the ladder also measured at square 8 (rung 0 is the improved
 /// rule's row): the first without a weak layer past rung 3, the layered
 /// ones of hard span 1, and the cheapest.
-const RUNGS: [u32; 5] = [4, 6, 7, 8, 12];
+const RUNGS: [u32; 5] = [4, 6, 7, 8, 11];
 
 /// The scene and texts of `config` at `t`.
 type SceneTexts<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);

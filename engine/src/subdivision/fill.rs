@@ -1,13 +1,15 @@
 //! Filling a square without tracing (thesis ch. 3.4): flat with one colour,
 //! bilinear between its corners' colours, or textured: bilinear light with
-//! the primary hit's checker evaluated per pixel. A fill writes its square
+//! the checker of the textured node (the primary hit, or the floor in a
+//! mirror or through glass) evaluated per pixel where the ray that reaches
+//! it, interpolated, meets its plane. A fill writes its square
 //! without the right and bottom edges, which the next square fills, so each
 //! pixel is written once.
 
 use super::refine::Refiner;
 use super::scratch::Square;
 use crate::color::unpack;
-use crate::features::{checker_cell, checker_color, compose, resolve, Sample};
+use crate::features::{checker_cell, checker_color, compose, resolve, CheckerTexture, Sample};
 use crate::simd::{Real, LANES};
 use crate::vec::V3;
 
@@ -44,10 +46,11 @@ impl Refiner<'_> {
         self.fill_with::<R, 3, BilinearShade>(r, corners, BilinearShade);
     }
 
-    /// The checker re-evaluated per pixel from perspective-correct texture
-    /// coordinates over bilinear light: each corner is shaded and encoded on
-    /// both colours of the checker (`base ∘ factor + rest`), and the pixel's
-    /// cell picks which of the two interpolated colours it shows.
+    /// The checker of the corners' textured node re-evaluated per pixel over
+    /// bilinear light: each corner is shaded and encoded on both colours of
+    /// the checker (`base ∘ factor + rest`); the ray that reaches the node is
+    /// interpolated between the corners and meets the plane, and the cell
+    /// it meets picks which of the two interpolated colours the pixel shows.
     #[inline(always)]
     pub(super) fn fill_textured<R: Real>(&mut self, r: Square, c: [&Sample; 4]) {
         let Some(tex) = self.tracer.texture(c[0].object) else {
@@ -60,13 +63,13 @@ impl Refiner<'_> {
         let rest = V3::<R>::new(R::gather(|k| c[k % 4].rest[0]), R::gather(|k| c[k % 4].rest[1]), R::gather(|k| c[k % 4].rest[2]));
         let encoded = resolve(compose(base, factor, rest), self.tracer.fade());
         // Channels: red, green, blue on either checker colour, then the
-        // texture coordinates over depth and 1 / depth.
-        let corners: [[f32; 10]; 4] = core::array::from_fn(|i| {
+        // ray's origin and direction.
+        let corners: [[f32; 12]; 4] = core::array::from_fn(|i| {
             let e = |k: usize, j: usize| encoded[k][i + j] as f32;
-            let (q, w) = (c[i].texture_q, c[i].texture_w);
-            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), q[0], q[1], q[2], w]
+            let (o, d) = (c[i].texture_origin, c[i].texture_dir);
+            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), o[0], o[1], o[2], d[0], d[1], d[2]]
         });
-        self.fill_with::<R, 10, CheckerShade>(r, corners, CheckerShade { inv_scale: tex.inv_scale });
+        self.fill_with::<R, 12, CheckerShade>(r, corners, CheckerShade(tex));
     }
 
     /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
@@ -78,7 +81,7 @@ impl Refiner<'_> {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.fill_last_column(r);
-        // Only the bilinear fill: the textured one's ten channels would add
+        // Only the bilinear fill: the textured one's twelve channels would add
         // about 1 KB to the 64 KiB build for the fewer small squares it fills.
         match x_end + 1 - r.x0 as usize {
             _ if N != 3 => {}
@@ -159,17 +162,22 @@ impl Shade<3> for BilinearShade {
     }
 }
 
-/// Red, green and blue on either checker colour, chosen by the cell of the
-/// texture coordinates (over depth) and 1 / depth that follow.
-struct CheckerShade {
-    inv_scale: f32,
-}
+/// Red, green and blue on either checker colour, chosen by the cell where
+/// the ray whose origin and direction follow meets the plane.
+struct CheckerShade(CheckerTexture);
 
-impl Shade<10> for CheckerShade {
+impl Shade<12> for CheckerShade {
     #[inline(always)]
-    fn shade<R: Real>(&self, ch: &[R; 10]) -> [u32; LANES] {
-        let inv_depth = ch[9].recip();
-        let (second, _) = checker_cell(V3::new(ch[6] * inv_depth, ch[7] * inv_depth, ch[8] * inv_depth), R::splat(self.inv_scale));
+    fn shade<R: Real>(&self, ch: &[R; 12]) -> [u32; LANES] {
+        let tex = &self.0;
+        let (origin, dir) = (V3::new(ch[6], ch[7], ch[8]), V3::new(ch[9], ch[10], ch[11]));
+        let (center, normal) = (V3::splat(tex.center), V3::splat(tex.normal));
+        // The lengths of the interpolated directions do not matter: the
+        // point where each line meets the plane does.
+        let t = (center - origin).dot(normal) / dir.dot(normal);
+        let from_center = origin + dir * t - center;
+        let local = V3::new(from_center.dot(V3::splat(tex.u)), from_center.dot(V3::splat(tex.v)), R::splat(0.0));
+        let (second, _) = checker_cell(local, R::splat(tex.inv_scale));
         let c = checker_color(second, V3::new(ch[0], ch[1], ch[2]), V3::new(ch[3], ch[4], ch[5]));
         round_and_pack(c.x, c.y, c.z)
     }

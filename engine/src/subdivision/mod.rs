@@ -61,7 +61,8 @@ pub enum Rule {
     /// even when the colours are equal, down to single pixels; soft ones
     /// (terminators, highlights and nearness to them, faint shadows cast
     /// through glass only, at every hit) down to [`SOFT_SPAN`]. Where only
-    /// the primary hit's texture cell differs, the texture is evaluated per
+    /// the texture cell of the textured node differs (the primary hit, or
+    /// the floor in a mirror or through glass), the texture is evaluated per
     /// pixel instead of splitting (thesis ch. 4
     /// names texture detail and small highlights between corners as what its
     /// rule loses).
@@ -73,7 +74,7 @@ pub enum Rule {
 pub enum Fill {
     Flat,
     Bilinear,
-    /// Bilinear light, the primary hit's texture evaluated per pixel.
+    /// Bilinear light, the textured node's checker evaluated per pixel.
     Textured,
     Split,
 }
@@ -95,11 +96,16 @@ pub const HARD_SPAN: u32 = 1;
 pub struct Spans {
     pub hard: u32,
     pub soft: u32,
+    /// Longest side of a square whose textured fill follows rays that bent
+    /// at a sphere (the floor through glass); 0 splits such squares, as
+    /// their corners' cells differ. Rays that met only planes are always
+    /// followed: there the fill is exact.
+    pub curved: u32,
 }
 
 impl Default for Spans {
     fn default() -> Self {
-        Spans { hard: HARD_SPAN, soft: SOFT_SPAN }
+        Spans { hard: HARD_SPAN, soft: SOFT_SPAN, curved: 0 }
     }
 }
 
@@ -114,17 +120,40 @@ pub fn classify(rule: Rule, spans: Spans, c: [&Sample; 4], span: u32) -> Fill {
         Rule::Thesis => Fill::Split,
         Rule::Improved => {
             let one_object = same(|s| s.ids) && same(|s| s.detail);
-            let hard = one_object || span <= spans.hard;
+            // Same objects all round (the ids agree), the textured node in
+            // other cells: a hard feature only where the fill cannot follow.
+            let textured = one_object && !same(|s| s.cell);
+            let hard = (one_object && (!textured || texture_follows(spans, c, span))) || span <= spans.hard;
             let soft = same(|s| s.soft) || span <= spans.soft;
-            match (hard && soft, one_object && !same(|s| s.cell), same(|s| s.rgb)) {
+            match (hard && soft, textured, same(|s| s.rgb)) {
                 (false, _, _) => Fill::Split,
-                // Same object all round (the ids agree), in other cells.
                 (true, true, _) => Fill::Textured,
                 (true, false, true) => Fill::Flat,
                 (true, false, false) => Fill::Bilinear,
             }
         }
     }
+}
+
+/// Most checker cells per pixel, over a square's corners, at which the
+/// textured fill follows rays that bent at a sphere on their way: there the
+/// interpolated rays drift from the traced ones, and where the checker is
+/// strongly minified (near the horizon) a small drift picks another cell.
+pub const CURVED_CELLS_PER_PIXEL: f32 = 0.25;
+
+
+/// Whether the textured fill may follow the rays of corners `c` of a square
+/// of side `span` to their textured node: always where the paths meet only
+/// planes (the rays of a camera, or of its mirror image, are exact), else up
+/// to `spans.curved` and where the node's cells change slowly enough.
+#[inline(always)]
+pub fn texture_follows(spans: Spans, c: [&Sample; 4], span: u32) -> bool {
+    !c.iter().any(|s| s.texture_curved)
+        || span <= spans.curved
+            && (0..2).all(|k| {
+                let (lo, hi) = c.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), s| (lo.min(s.texture_cells[k]), hi.max(s.texture_cells[k])));
+                hi - lo <= CURVED_CELLS_PER_PIXEL * span as f32
+            })
 }
 
 /// For the improved rule, whether the pixel between corners `a` and `b`, two
@@ -215,11 +244,12 @@ impl Quality {
     }
 }
 
-/// A rung of [`LADDER`] at square 8: hard and soft spans, then the ray
-/// weight limit, depth cap, weakest path with hard features, and the weak
-/// layer's path weight and the spread of its colour it interpolates.
-const fn rung(hard: u32, soft: u32, min_weight: f32, max_depth: u32, soft_below: f32, [weak_below, weak_spread]: [f32; 2]) -> Quality {
-    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft }, limits: Limits { max_depth, min_weight, soft_below, weak_below, weak_spread } }
+/// A rung of [`LADDER`] at square 8: hard and soft spans and the span the
+/// textured fill follows bent rays to, then the ray weight limit, depth
+/// cap, weakest path with hard features, and the weak layer's path weight
+/// and the spread of its colour it interpolates.
+const fn rung([hard, soft, curved]: [u32; 3], min_weight: f32, max_depth: u32, soft_below: f32, [weak_below, weak_spread]: [f32; 2]) -> Quality {
+    Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft, curved }, limits: Limits { max_depth, min_weight, soft_below, weak_below, weak_spread } }
 }
 
 /// A rung's weak layer: none.
@@ -240,30 +270,31 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// at full resolution, for a governor to step down when a frame would miss
 /// its budget. Measured speed against error at 1920x1080 and 1280x720 over
 /// the intro: docs/performance.md, "A ladder of quality", "The layered
-/// fill" and "Splitting where the weak layer varies". Rungs 6, 7, 8, 10
-/// and 12 have a weak layer, split where it varies at rungs 6 and 7 (they
-/// replaced weak layers of 0.2 and 0.5 over whole squares: 0.8 to 1.5 dB
-/// more PSNR mean for 1 to 2 % more time); the rungs with a depth cap of 4
-/// and with hard span 2 alone that the layered fill left out had more error
-/// than rung 6 and rung 8 for no less time.
-pub const LADDER: [Quality; 13] = {
+/// fill", "Splitting where the weak layer varies" and "The textured fill
+/// through mirrors and glass". Rungs 6, 7, 8, 10 and 11 have a weak layer,
+/// split where it varies at rungs 6 and 7; from rung 7 the textured fill
+/// follows rays bent by glass (over 4 pixels at rung 7, 8 below), which
+/// costs 0.4 to 0.9 dB over the intro for 7 to 10 % less time. The rungs
+/// with a depth cap of 4 and with hard span 2 alone that the layered fill
+/// left out had more error than rung 6 and rung 8 for no less time; hard
+/// span 4 without a weak layer, more than rung 11 for more time.
+pub const LADDER: [Quality; 12] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     [
-        rung(HARD_SPAN, SOFT_SPAN, W, D, 0.0, NO_WEAK),
-        rung(HARD_SPAN, 4, W, D, 0.0, NO_WEAK),
-        rung(HARD_SPAN, 8, W, D, 0.0, NO_WEAK),
-        rung(HARD_SPAN, 8, 0.035, D, 0.0, NO_WEAK),
-        rung(HARD_SPAN, 8, W, D, 0.2, NO_WEAK),
-        rung(HARD_SPAN, 8, 0.05, D, 0.2, NO_WEAK),
-        rung(HARD_SPAN, 8, W, D, 0.0, weak_split(0.5, 0.04)),
-        rung(HARD_SPAN, 8, W, D, 0.0, weak_split(0.5, 0.16)),
-        rung(HARD_SPAN, 8, 0.05, D, 0.2, weak(0.5)),
-        rung(2, 8, 0.05, D, 0.3, NO_WEAK),
-        rung(2, 8, 0.05, D, 0.0, weak(0.5)),
+        rung([HARD_SPAN, SOFT_SPAN, 0], W, D, 0.0, NO_WEAK),
+        rung([HARD_SPAN, 4, 0], W, D, 0.0, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], W, D, 0.0, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], 0.035, D, 0.0, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], W, D, 0.2, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], 0.05, D, 0.2, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.5, 0.04)),
+        rung([HARD_SPAN, 8, 4], W, D, 0.0, weak_split(0.5, 0.16)),
+        rung([HARD_SPAN, 8, 8], 0.05, D, 0.2, weak(0.5)),
+        rung([2, 8, 8], 0.05, D, 0.3, NO_WEAK),
         // No depth cap: at 4 it saved no time over the intro and darkened
         // light trapped in the glass (docs/performance.md, "Rung 9").
-        rung(4, 8, 0.05, D, 0.0, NO_WEAK),
-        rung(4, 8, 0.05, D, 0.0, weak(0.5)),
+        rung([2, 8, 8], 0.05, D, 0.0, weak(0.5)),
+        rung([4, 8, 8], 0.05, D, 0.0, weak(0.5)),
     ]
 };
 

@@ -41,6 +41,28 @@ fn improved_rule_also_needs_equal_detail() {
 }
 
 #[test]
+fn the_textured_fill_follows_bent_rays_only_where_the_spans_and_the_guard_let_it() {
+    let a = Sample { texture_cells: [10.0, 3.0], ..sample(0x102030, 1, 1, 7) };
+    let other_cell = |dx: f32, curved: bool| Sample { cell: 5, texture_cells: [10.0 + dx, 3.0], texture_curved: curved, ..a };
+    let follow = |curved: u32, c: [&Sample; 4], span: u32| super::classify(Rule::Improved, Spans { curved, ..Spans::default() }, c, span);
+    // Paths through planes only are always followed, however far apart the
+    // corners' cells (the fill is exact there).
+    assert_eq!(follow(0, [&a, &a, &other_cell(40.0, false), &a], 8), Fill::Textured);
+    // Bent paths: not with a curved span of 0, nor past it.
+    assert_eq!(follow(0, [&a, &a, &other_cell(1.0, true), &a], 8), Fill::Split, "curved span 0");
+    assert_eq!(follow(4, [&a, &a, &other_cell(1.0, true), &a], 8), Fill::Split, "past the curved span");
+    assert_eq!(follow(4, [&a, &a, &other_cell(0.5, true), &a], 4), Fill::Textured, "within it");
+    // The guard: at most CURVED_CELLS_PER_PIXEL cells a pixel over the square.
+    let limit = CURVED_CELLS_PER_PIXEL * 8.0;
+    assert_eq!(follow(8, [&a, &a, &other_cell(limit, true), &a], 8), Fill::Textured, "at the guard");
+    assert_eq!(follow(8, [&a, &a, &other_cell(limit * 1.01, true), &a], 8), Fill::Split, "past the guard");
+    // Past the guard, a square no longer than the hard span is filled all
+    // the same, with the texture (the bet the hard span makes).
+    let hard = super::classify(Rule::Improved, Spans { hard: 8, ..Spans::default() }, [&a, &a, &other_cell(limit * 2.0, true), &a], 8);
+    assert_eq!(hard, Fill::Textured, "within the hard span");
+}
+
+#[test]
 fn improved_rule_resolves_soft_features_to_soft_span() {
     let a = sample(0x102030, 1, 1, 7);
     let highlight = Sample { rgb: 0x405060, soft: 2, ..a };
@@ -93,7 +115,7 @@ fn thesis_frame(w: u32, h: u32) -> Frame<'static> {
 fn render(frame: &Frame, square: u32, rule: Rule) -> (std::vec::Vec<u32>, Stats) {
     let settings = Settings { square, rule, ..Settings::default() };
     let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
-    let stats = frame.render(&settings, &mut out, &mut Scratch::new());
+    let stats = frame.render(&settings, &mut out, &mut std::boxed::Box::new(Scratch::new()));
     (out, stats)
 }
 
@@ -105,7 +127,7 @@ fn reference(frame: &Frame) -> std::vec::Vec<u32> {
 
 fn render_with(frame: &Frame, settings: Settings) -> (std::vec::Vec<u32>, Stats) {
     let mut out = std::vec![0xff00_0000; (frame.width() * frame.height()) as usize];
-    let stats = frame.render(&settings, &mut out, &mut Scratch::new());
+    let stats = frame.render(&settings, &mut out, &mut std::boxed::Box::new(Scratch::new()));
     (out, stats)
 }
 
@@ -180,7 +202,7 @@ fn shown_points_are_the_traced_corners_over_the_same_fills() {
     let (image, stats) = render(&frame, 8, Rule::Improved);
     let settings = Settings { square: 8, show_points: true, ..Settings::default() };
     let mut marked = std::vec![0; image.len()];
-    let marked_stats = frame.render(&settings, &mut marked, &mut Scratch::new());
+    let marked_stats = frame.render(&settings, &mut marked, &mut std::boxed::Box::new(Scratch::new()));
     assert_eq!(marked_stats, stats, "the same points are traced");
     let n = marked.iter().filter(|&&p| p == POINT_MARK).count();
     assert!(n > 0 && n as u64 <= stats.points, "{n} marked pixels for {} traced points", stats.points);

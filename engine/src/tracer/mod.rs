@@ -150,6 +150,11 @@ struct Node<R: Real> {
     weight: R,
     depth: u32,
     kind: RayKind,
+    /// The lanes whose path met a sphere: its rays no longer fan out from
+    /// one point, as a camera's (or a mirrored camera's) do.
+    curved: R::M,
+    /// Length of the path from the eye to the ray's origin.
+    travelled: R,
 }
 
 /// Which layers of a point's ray tree are traced (see [`Limits::weak_below`]).
@@ -205,10 +210,10 @@ impl Tracer {
         }
     }
 
-    /// The checker texture of object `id`, if it is a textured surface.
+    /// The checker texture of object `id`, if it is a textured plane.
     pub fn texture(&self, id: u32) -> Option<CheckerTexture> {
         let s = self.surfaces.get(id as usize)?;
-        (s.inv_scale > 0.0).then_some(CheckerTexture { color: s.color, color2: s.color2, inv_scale: s.inv_scale })
+        (s.inv_scale > 0.0 && s.inv_radius == 0.0).then_some(CheckerTexture { color: s.color, color2: s.color2, inv_scale: s.inv_scale, center: s.center, normal: s.normal, u: s.u, v: s.v })
     }
 
     /// The brightness of the frame (its fade), applied before encoding.
@@ -275,7 +280,7 @@ impl Tracer {
         // first, is walked straight away without the round trip through it.
         let mut stack: [Option<Node<R>>; STACK] = [None; STACK];
         let mut top = 0;
-        let mut next = Some(Node { ray, active: all, weight: R::splat(1.0), depth: 0, kind: RayKind::Primary });
+        let mut next = Some(Node { ray, active: all, weight: R::splat(1.0), depth: 0, kind: RayKind::Primary, curved: !all, travelled: R::splat(0.0) });
         while let Some(node) = next {
             let [refracted, reflected] = self.shade::<R, SIG>(&node, &pixels, strong_only, [&mut color, &mut weak], &mut trail, stats);
             next = match (refracted, reflected) {

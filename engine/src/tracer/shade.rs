@@ -5,7 +5,7 @@
 
 use super::prepare::Surface;
 use super::{Node, Stats, Tracer};
-use crate::features::{checker_cell, checker_color, LightBits, RayKind, Trail};
+use crate::features::{checker_cell, checker_color, LightBits, RayKind, Trail, TEXTURED_WEIGHT};
 use crate::scene::{light_id, MAX_OBJECTS};
 use crate::features::MISS_ID;
 use crate::shapes::{offset_origin, onto_plane, onto_sphere, onto_sphere_wide, sphere_point_error, WIDE_RADIUS};
@@ -104,17 +104,26 @@ impl Tracer {
         let local = V3::select(surface, hit.base.mul_v(lit.base_factor) + lit.specular, local);
         add_color(color, weak_color, local * weight, layered);
         if SIG {
+            // The first textured plane this heavy is the lane's textured node.
+            let heavy = signed & !weak & weight.gt(R::splat(TEXTURED_WEIGHT));
+            let kept = trail.unkept(hit.textured & !hit.is_sphere & heavy);
             if node.kind == RayKind::Primary {
-                let depth = t * ray.dir.dot(V3::splat(self.camera.basis.forward));
-                trail.keep_primary(surface, hit.base, lit.base_factor, hit.local_p, depth, id_lanes);
+                trail.keep_camera(ray.dir.dot(V3::splat(self.camera.basis.forward)));
             }
-            trail.add_features(surface & signed, weak & surface, node.kind, hit.cells, hit.textured, &lit.bits);
+            if kept.any() {
+                let inv_scale = hit.lanes.scalar::<R>(|s| s.inv_scale);
+                let cells = [hit.local_p.x * inv_scale, hit.local_p.y * inv_scale];
+                // The path unfolded into one line, as seen from a virtual eye.
+                let eye = ray.origin - ray.dir * node.travelled;
+                trail.keep_textured(kept, &Ray { origin: eye, dir: ray.dir }, hit.base, lit.base_factor * weight, cells, node.curved, id_lanes);
+            }
+            trail.add_features(surface & signed, weak & surface, node.kind, hit.cells, hit.textured, kept, &lit.bits);
         }
         if node.depth >= self.limits.max_depth {
             return [None, None];
         }
         let min_weight = if strong_only { self.limits.min_weight.max(self.limits.weak_below) } else { self.limits.min_weight };
-        self.children(node, &hit, id, weight, min_weight, outward, stats)
+        self.children(node, &hit, id, weight, min_weight, outward, t, stats)
     }
 
     /// The colour of lanes that hit no surface: the sky, from `background`
@@ -253,7 +262,7 @@ impl Tracer {
     /// path weight stays above `min_weight` ([`MIN_RAY_WEIGHT`](super::MIN_RAY_WEIGHT) by default).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn children<R: Real>(&self, node: &Node<R>, hit: &Hit<'_, R>, id: R, weight: R, min_weight: f32, outward: V3<R>, stats: &mut Stats) -> [Option<Node<R>>; 2] {
+    fn children<R: Real>(&self, node: &Node<R>, hit: &Hit<'_, R>, id: R, weight: R, min_weight: f32, outward: V3<R>, t: R, stats: &mut Stats) -> [Option<Node<R>>; 2] {
         let zero = R::splat(0.0);
         let (ray, surface, n) = (&node.ray, hit.surface, hit.n);
         let reflection = hit.lanes.scalar::<R>(|s| s.reflection);
@@ -269,6 +278,7 @@ impl Tracer {
         let mirror_weight = reflection + R::select(refracts & total_internal, refraction, zero);
         let min_weight = R::splat(min_weight);
         let mut children = [None, None];
+        let (curved, travelled) = (node.curved | hit.is_sphere, node.travelled + t);
 
         let w_t = weight * refraction;
         let m_t = refracts & !total_internal & w_t.gt(min_weight);
@@ -276,14 +286,14 @@ impl Tracer {
             stats.refracted += m_t.bits().count_ones() as u64;
             let dir = V3::select(hit.is_sphere, refracted, ray.dir);
             let ray = Ray { origin: offset_origin(hit.p, -n, hit.error), dir };
-            children[0] = Some(Node { ray, active: m_t, weight: w_t, depth: node.depth + 1, kind: RayKind::Refracted });
+            children[0] = Some(Node { ray, active: m_t, weight: w_t, depth: node.depth + 1, kind: RayKind::Refracted, curved, travelled });
         }
         let w_r = weight * mirror_weight;
         let m_r = surface & w_r.gt(min_weight);
         if m_r.any() {
             stats.reflected += m_r.bits().count_ones() as u64;
             let ray = Ray { origin: outward, dir: ray.dir.reflect(n) };
-            children[1] = Some(Node { ray, active: m_r, weight: w_r, depth: node.depth + 1, kind: RayKind::Reflected });
+            children[1] = Some(Node { ray, active: m_r, weight: w_r, depth: node.depth + 1, kind: RayKind::Reflected, curved, travelled });
         }
         children
     }

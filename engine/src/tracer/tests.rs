@@ -355,3 +355,41 @@ fn containment_culling_changes_no_ray() {
     }
     assert!(culled > 1000, "only {culled} of 4000 rays start inside");
 }
+
+#[test]
+fn the_textured_node_is_the_heavy_floor_seen_in_a_mirror_or_through_glass() {
+    let floor = (Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(100.0) }, Material { texture: Texture::Checker { scale: 0.5 }, ..matte() });
+    let mirror = |reflection: f32| (Shape::Plane { center: Vec3::new(0.0, 0.0, 5.0), normal: -Vec3::Z, size: Vec2::splat(100.0) }, Material { diffuse: 0.05, reflection, ..matte() });
+    let eye = Vec3::new(0.3, 2.0, 0.2);
+    let dir = (Vec3::new(0.1, 1.07, 5.0) - eye).normalize();
+    // Where the eye sees the floor in the mirror, by hand.
+    let on_mirror = eye + dir * ((5.0 - eye.z) / dir.z);
+    let reflected = Vec3::new(dir.x, dir.y, -dir.z);
+    let on_floor = on_mirror + reflected * (on_mirror.y / -reflected.y);
+    let lights = [light(Vec3::new(0.0, 5.0, 0.0))];
+    for (reflection, heavy) in [(0.9, true), (0.4, false)] {
+        let s = scene(&[floor, mirror(reflection)], &lights);
+        let (_, sample, _) = Tracer::new(&s, 8, 8).trace_ray(eye, dir);
+        if heavy {
+            // The unfolded ray meets the floor where the path does.
+            let (o, d) = (Vec3::from_array(sample.texture_origin), Vec3::from_array(sample.texture_dir));
+            assert_vec_approx(o + d * (-o.y / d.y), on_floor, 1e-4);
+            assert_eq!((sample.object, sample.texture_curved), (0, false), "the floor, through a plane");
+            assert_ne!(sample.cell, 0);
+        } else {
+            assert_eq!((sample.object, sample.cell), (MISS_ID, 0), "a path of weight 0.4 is no textured node");
+        }
+    }
+    // Another cell of the floor: in the cell of a heavy path, in the detail of a light one.
+    let across = (Vec3::new(0.7, 1.07, 5.0) - eye).normalize();
+    for reflection in [0.9, 0.4] {
+        let t = Tracer::new(&scene(&[floor, mirror(reflection)], &lights), 8, 8);
+        let ((_, a, _), (_, b, _)) = (t.trace_ray(eye, dir), t.trace_ray(eye, across));
+        assert_eq!(a.ids, b.ids);
+        assert_eq!((a.cell != b.cell, a.detail != b.detail), (reflection > 0.5, reflection < 0.5), "reflection {reflection}");
+    }
+    // Through a glass ball in front of the mirror, the path bends.
+    let ball = (sphere(on_mirror - dir * 1.5, 0.5), glass(1.5));
+    let (_, bent, _) = Tracer::new(&scene(&[floor, mirror(0.9), ball], &lights), 8, 8).trace_ray(eye, dir);
+    assert!(bent.texture_curved && bent.object == 0, "{bent:?}");
+}
