@@ -15,7 +15,7 @@
 //! Each step's cost starts from that curve and is learnt from the measured
 //! times around every change of step.
 
-use crate::subdivision::{Settings, LADDER};
+use crate::subdivision::{Settings, DEFAULT_SQUARE, LADDER, MAX_SQUARE};
 
 /// Steps of the automatic scale: a twentieth of the window's side.
 pub const LEVELS: u32 = 20;
@@ -36,8 +36,8 @@ const LOWER_AFTER: u32 = 3;
 const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
 /// measured at 1920x1080 over the intro (docs/performance.md, "The textured
-/// fill through mirrors and glass").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.916, 0.820, 0.586, 0.557, 0.508, 0.376, 0.348, 0.334, 0.292, 0.240];
+/// fill through mirrors and glass", and for rung 12 "A rung at square 16").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.916, 0.820, 0.586, 0.557, 0.508, 0.376, 0.348, 0.334, 0.292, 0.240, 0.205];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
@@ -47,16 +47,18 @@ const SCALE_FIXED: f32 = 0.55;
 /// hard span 2 with soft weak paths (now 9): at 0.2 of rung 0's time it had
 /// 26.2 / 24.2 dB mean / worst at scale 0.35, hard span 4 (since left out) at 0.5
 /// 26.1 / 22.9, rung 0 at 0.25 25.9 / 23.2 (docs/performance.md, "The
-/// ladder governor"); the last rung is hard span 4 with a weak layer, which
-/// costs 0.73 of hard span 4 at full resolution for 0.0-0.2 dB.
+/// ladder governor"). The last rung is now rung 11 at square 16, which
+/// costs less than rung 11 at 0.5 for 6.7 dB more, and at 0.35 what rung 11
+/// costs there, for 0.2 dB less (docs/performance.md, "A rung at square 16").
 const SCALED_RUNG: u32 = LADDER.len() as u32 - 1;
 /// Highest scale of the ladder below 1, in levels: the old scaled rung at 0.7 costs as
 /// much as at full resolution (1.03), at 0.5 0.66 of it.
 const LADDER_TOP_LEVEL: u32 = 10;
 /// Cost of [`SCALED_RUNG`] at scale `s` relative to full resolution,
-/// `a + b s²` fitted to the points measured at 0.5, 0.35 and 0.25 (the
-/// up-scale's cost per window pixel is most of the `a` that does not shrink).
-const LADDER_SCALE_COST: (f32, f32) = (0.26, 1.6);
+/// `a + b s²` fitted to the points measured at 0.5, 0.35 and 0.25 over the
+/// intro at 1920x1080 (0.87, 0.72, 0.63; the up-scale's cost per window
+/// pixel is most of the `a` that does not shrink).
+const LADDER_SCALE_COST: (f32, f32) = (0.54, 1.3);
 /// Least cost of a step relative to the first: a quarter of the side still
 /// traces a sixteenth of the points, and a frame has fixed costs.
 const MIN_COST: f32 = 0.01;
@@ -82,11 +84,13 @@ pub struct Step {
 }
 
 impl Step {
-    /// `base` with the rung's spans and ray limits; the square size, rule and
-    /// instruction set stay the caller's (every rung is at square 8).
+    /// `base` with the rung's spans and ray limits, and its square relative
+    /// to the default one (rung 12 doubles the caller's square); the rule
+    /// and instruction set stay the caller's.
     pub fn settings(&self, base: &Settings) -> Settings {
         let q = &LADDER[self.rung as usize];
-        Settings { spans: q.spans, limits: q.limits, ..*base }
+        let square = (base.square * q.square / DEFAULT_SQUARE).clamp(1, MAX_SQUARE);
+        Settings { square, spans: q.spans, limits: q.limits, ..*base }
     }
 }
 
@@ -335,11 +339,17 @@ mod tests {
                 assert!(steps.at(i).scale <= steps.at(i - 1).scale);
             }
         }
-        // A rung's settings are the ladder's spans and limits on the caller's.
+        // A rung's settings are the ladder's spans and limits on the
+        // caller's, and its square relative to the default.
         let base = Settings { square: 4, ..Settings::default() };
         let s = Step { rung: 7, scale: 1.0 }.settings(&base);
         assert_eq!((s.square, s.spans, s.limits), (4, LADDER[7].spans, LADDER[7].limits));
         assert_eq!(Step { rung: 0, scale: 0.5 }.settings(&base), base);
+        let last = LADDER.len() as u32 - 1;
+        assert_eq!(LADDER[last as usize].square, 2 * DEFAULT_SQUARE);
+        assert_eq!(Step { rung: last, scale: 1.0 }.settings(&base).square, 8);
+        assert_eq!(Step { rung: last, scale: 1.0 }.settings(&Settings::default()), LADDER[last as usize].apply(&Settings::default()));
+        assert_eq!(Step { rung: last, scale: 1.0 }.settings(&Settings { square: MAX_SQUARE, ..Settings::default() }).square, MAX_SQUARE);
     }
 
     #[test]
@@ -480,8 +490,12 @@ mod tests {
             let i = index(Steps::Ladder, s).expect("a step of the list");
             assert_eq!(changes(settled), 0, "case {case}: load {load}, fixed {fixed}, rungs {rungs:?}: {:?}", &settled[..30]);
             assert!(cost(s) <= BUDGET || i == Steps::Ladder.count() - 1, "case {case}: settled over budget at {s:?}: {}", cost(s) / BUDGET);
-            // Not needlessly low: no step before it costs less than 0.6 of the budget.
-            let roomy = (0..i).find(|&j| cost(Steps::Ladder.at(j)) <= 0.6 * BUDGET);
+            // Not needlessly low: no step before it costs less than 0.6 of
+            // the budget and no less than it. (A step before it that truly
+            // costs less is out of the order the costs are learnt in, one
+            // curve falling along the list, and is not seen to have room:
+            // docs/performance.md, "A rung at square 16".)
+            let roomy = (0..i).find(|&j| cost(Steps::Ladder.at(j)) <= 0.6 * BUDGET && cost(Steps::Ladder.at(j)) >= cost(s));
             assert_eq!(roomy, None, "case {case}: load {load}: settled at {s:?} though step {roomy:?} has room");
         }
     }

@@ -68,10 +68,10 @@ pub struct Options {
 const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
-/// Rungs of the ladder also measured at square 8 (rung 0 is the improved
-/// rule's row): the first without a weak layer past rung 3, the layered
-/// ones of hard span 1, and the cheapest.
-const RUNGS: [u32; 5] = [4, 6, 7, 8, 11];
+/// Rungs of the ladder also measured (rung 0 is the improved rule's row):
+/// the first without a weak layer past rung 3, the layered ones of hard
+/// span 1, the cheapest at square 8 and the one at square 16.
+const RUNGS: [u32; 6] = [4, 6, 7, 8, 11, 12];
 
 /// The scene and texts of `config` at `t`.
 type SceneTexts<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);
@@ -223,7 +223,7 @@ impl SynthSpeed {
 }
 
 /// What is measured on `config`: the reference (square 1), both rules at
-/// the other square sizes, and on the intro the rungs of [`RUNGS`] at square 8.
+/// the other square sizes, and on the intro the rungs of [`RUNGS`].
 fn tallies(config: &Config, squares: &[u32]) -> Vec<Tally> {
     let mut tallies = Vec::new();
     for &square in squares {

@@ -267,7 +267,9 @@ fn csv(replays: &[Replay]) -> String {
     let mut s = String::from("width,height,configuration,t,rung,scale,square,psnr_db,flip\n");
     for r in replays {
         for x in &r.samples {
-            let _ = writeln!(s, "{},{},{},{:.4},{},{:.3},{},{:.3},{}", r.size.0, r.size.1, r.name().replace(',', ";"), x.t, x.step.rung, x.step.scale, x.square,
+            // The square the frame was rendered at: the rung's, from the replay's.
+            let square = x.step.settings(&Settings { square: x.square, ..Settings::default() }).square;
+            let _ = writeln!(s, "{},{},{},{:.4},{},{:.3},{},{:.3},{}", r.size.0, r.size.1, r.name().replace(',', ";"), x.t, x.step.rung, x.step.scale, square,
                 x.psnr.min(99.0), if x.flip.is_finite() { format!("{:.5}", x.flip) } else { String::new() });
         }
     }

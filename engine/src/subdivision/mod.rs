@@ -252,6 +252,11 @@ const fn rung([hard, soft, curved]: [u32; 3], min_weight: f32, max_depth: u32, s
     Quality { square: DEFAULT_SQUARE, spans: Spans { hard, soft, curved }, limits: Limits { max_depth, min_weight, soft_below, weak_below, weak_spread } }
 }
 
+/// `q` at squares of `square` pixels.
+const fn at_square(q: Quality, square: u32) -> Quality {
+    Quality { square, ..q }
+}
+
 /// A rung's weak layer: none.
 const NO_WEAK: [f32; 2] = [0.0, f32::INFINITY];
 
@@ -271,14 +276,15 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// its budget. Measured speed against error at 1920x1080 and 1280x720 over
 /// the intro: docs/performance.md, "A ladder of quality", "The layered
 /// fill", "Splitting where the weak layer varies" and "The textured fill
-/// through mirrors and glass". Rungs 6, 7, 8, 10 and 11 have a weak layer,
-/// split where it varies at rungs 6 and 7; from rung 7 the textured fill
+/// through mirrors and glass". Rungs 6, 7, 8, 10, 11 and 12 have a weak
+/// layer, split where it varies at rungs 6 and 7; rung 12 is rung 11 at
+/// square 16 ("A rung at square 16"); from rung 7 the textured fill
 /// follows rays bent by glass (over 4 pixels at rung 7, 8 below), which
 /// costs 0.4 to 0.9 dB over the intro for 7 to 10 % less time. The rungs
 /// with a depth cap of 4 and with hard span 2 alone that the layered fill
 /// left out had more error than rung 6 and rung 8 for no less time; hard
 /// span 4 without a weak layer, more than rung 11 for more time.
-pub const LADDER: [Quality; 12] = {
+pub const LADDER: [Quality; 13] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     [
         rung([HARD_SPAN, SOFT_SPAN, 0], W, D, 0.0, NO_WEAK),
@@ -295,6 +301,10 @@ pub const LADDER: [Quality; 12] = {
         // light trapped in the glass (docs/performance.md, "Rung 9").
         rung([2, 8, 8], 0.05, D, 0.0, weak(0.5)),
         rung([4, 8, 8], 0.05, D, 0.0, weak(0.5)),
+        // Before the scale drops: in the glass and mirror frames as cheap
+        // as rung 11 at half the side, for 3.8 dB more (its corners are
+        // traced at full resolution, and nothing is scaled up).
+        at_square(rung([4, 8, 8], 0.05, D, 0.0, weak(0.5)), 16),
     ]
 };
 
