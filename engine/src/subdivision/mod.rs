@@ -141,7 +141,6 @@ pub fn classify(rule: Rule, spans: Spans, c: [&Sample; 4], span: u32) -> Fill {
 /// strongly minified (near the horizon) a small drift picks another cell.
 pub const CURVED_CELLS_PER_PIXEL: f32 = 0.25;
 
-
 /// Whether the textured fill may follow the rays of corners `c` of a square
 /// of side `span` to their textured node: always where the paths meet only
 /// planes (the rays of a camera, or of its mirror image, are exact), else up
@@ -286,6 +285,7 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// span 4 without a weak layer, more than rung 11 for more time.
 pub const LADDER: [Quality; 13] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
+    let cheapest_at_8 = rung([4, 8, 8], 0.05, D, 0.0, weak(0.5));
     [
         rung([HARD_SPAN, SOFT_SPAN, 0], W, D, 0.0, NO_WEAK),
         rung([HARD_SPAN, 4, 0], W, D, 0.0, NO_WEAK),
@@ -300,11 +300,11 @@ pub const LADDER: [Quality; 13] = {
         // No depth cap: at 4 it saved no time over the intro and darkened
         // light trapped in the glass (docs/performance.md, "Rung 9").
         rung([2, 8, 8], 0.05, D, 0.0, weak(0.5)),
-        rung([4, 8, 8], 0.05, D, 0.0, weak(0.5)),
+        cheapest_at_8,
         // Before the scale drops: in the glass and mirror frames as cheap
         // as rung 11 at half the side, for 3.8 dB more (its corners are
         // traced at full resolution, and nothing is scaled up).
-        at_square(rung([4, 8, 8], 0.05, D, 0.0, weak(0.5)), 16),
+        at_square(cheapest_at_8, 16),
     ]
 };
 
