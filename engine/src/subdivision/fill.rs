@@ -35,7 +35,12 @@ impl Refiner<'_> {
         let x_end = self.fill_last_column(r);
         for gy in self.fill_rows(r) {
             let row = gy * self.width + self.x as usize;
-            self.out[row + r.x0 as usize..=row + x_end].fill(rgb);
+            let span = &mut self.out[row + r.x0 as usize..=row + x_end];
+            // A square-8 row is one fixed-size store, not a loop.
+            match span.len() {
+                LANES => span.copy_from_slice(&[rgb; LANES]),
+                _ => span.fill(rgb),
+            }
         }
     }
 
