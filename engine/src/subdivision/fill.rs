@@ -95,30 +95,45 @@ impl Refiner<'_> {
             _ => {}
         }
         let lanes = R::gather(|i| i as f32);
-        for gy in self.fill_rows(r) {
-            let fy = (gy - r.y0 as usize) as f32 * inv_h;
-            let left: [f32; N] = core::array::from_fn(|k| c[0][k] + (c[2][k] - c[0][k]) * fy);
-            let right: [f32; N] = core::array::from_fn(|k| c[1][k] + (c[3][k] - c[1][k]) * fy);
-            let row = gy * self.width + self.x as usize;
+        let rows = self.fill_rows(r);
+        let mut gy0 = rows.start;
+        while gy0 < rows.end {
+            // The rows' left ends and spans, eight rows a packet: the same
+            // operations as row by row, without scalar code per channel.
+            let fy = (lanes + R::splat((gy0 - r.y0 as usize) as f32)) * R::splat(inv_h);
+            let mut left = [[0.0; LANES]; N];
+            let mut span = [[0.0; LANES]; N];
+            for k in 0..N {
+                let l = R::splat(c[0][k]) + R::splat(c[2][k] - c[0][k]) * fy;
+                let right = R::splat(c[1][k]) + R::splat(c[3][k] - c[1][k]) * fy;
+                left[k] = l.to_array();
+                span[k] = (right - l).to_array();
+            }
+            // Rows inside groups of pixels: a row's channels are used once,
+            // not kept in registers (or spilled) across the groups of a row.
             let mut x0 = r.x0 as usize;
             while x0 <= x_end {
                 let fx = (lanes + R::splat((x0 - r.x0 as usize) as f32)) * R::splat(inv_w);
-                let mut channels = [fx; N];
-                for k in 0..N {
-                    channels[k] = R::splat(left[k]) + R::splat(right[k] - left[k]) * fx;
-                }
-                let rgb = shade.shade(&channels);
-                // A full group is one fixed-size store, not a call to memmove.
                 let n = (x_end + 1 - x0).min(LANES);
-                if n == LANES {
-                    self.out[row + x0..row + x0 + LANES].copy_from_slice(&rgb);
-                } else {
-                    for (p, v) in self.out[row + x0..row + x0 + n].iter_mut().zip(rgb) {
-                        *p = v;
+                for j in 0..(rows.end - gy0).min(LANES) {
+                    let mut channels = [fx; N];
+                    for k in 0..N {
+                        channels[k] = R::splat(left[k][j]) + R::splat(span[k][j]) * fx;
+                    }
+                    let rgb = shade.shade(&channels);
+                    let row = (gy0 + j) * self.width + self.x as usize + x0;
+                    // A full group is one fixed-size store, not a call to memmove.
+                    if n == LANES {
+                        self.out[row..row + LANES].copy_from_slice(&rgb);
+                    } else {
+                        for (p, v) in self.out[row..row + n].iter_mut().zip(rgb) {
+                            *p = v;
+                        }
                     }
                 }
                 x0 += LANES;
             }
+            gy0 += LANES;
         }
     }
 
