@@ -36,8 +36,9 @@ const LOWER_AFTER: u32 = 3;
 const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
 /// measured at 1920x1080 over the intro (docs/performance.md, "The textured
-/// fill through mirrors and glass", and for rung 12 "A rung at square 16").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.916, 0.820, 0.586, 0.557, 0.508, 0.376, 0.348, 0.334, 0.292, 0.240, 0.205];
+/// fill through mirrors and glass", for rungs 2, 3, 5 and 6 "The ladder
+/// retuned", for rung 12 "A rung at square 16").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.81, 0.70, 0.586, 0.52, 0.46, 0.376, 0.348, 0.334, 0.292, 0.240, 0.205];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).

@@ -69,8 +69,9 @@ const SQUARES: [u32; 6] = [1, 2, 4, 8, 16, 32];
 const QUICK_SQUARES: [u32; 3] = [1, 8, 16];
 const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 /// Rungs of the ladder also measured (rung 0 is the improved rule's row):
-/// the first without a weak layer past rung 3, the layered ones of hard
-/// span 1, the cheapest at square 8 and the one at square 16.
+/// the last without a weak layer, three of the layered ones of hard span
+/// 1 (rung 5 lies between rungs 4 and 6), the cheapest at square 8 and the
+/// one at square 16.
 const RUNGS: [u32; 6] = [4, 6, 7, 8, 11, 12];
 
 /// The scene and texts of `config` at `t`.

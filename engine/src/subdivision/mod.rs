@@ -275,13 +275,14 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// its budget. Measured speed against error at 1920x1080 and 1280x720 over
 /// the intro: docs/performance.md, "A ladder of quality", "The layered
 /// fill", "Splitting where the weak layer varies" and "The textured fill
-/// through mirrors and glass". Rungs 6, 7, 8, 10, 11 and 12 have a weak
-/// layer, split where it varies at rungs 6 and 7; rung 12 is rung 11 at
+/// through mirrors and glass"; rungs 2, 3, 5 and 6 were retuned in "The ladder
+/// retuned". Rungs 5, 6, 7, 8, 10, 11 and 12 have a weak
+/// layer, split where it varies at rungs 5, 6 and 7; rung 12 is rung 11 at
 /// square 16 ("A rung at square 16"); from rung 7 the textured fill
 /// follows rays bent by glass (over 4 pixels at rung 7, 8 below), which
 /// costs 0.4 to 0.9 dB over the intro for 7 to 10 % less time. The rungs
 /// with a depth cap of 4 and with hard span 2 alone that the layered fill
-/// left out had more error than rung 6 and rung 8 for no less time; hard
+/// left out had more error than the rungs 6 and 8 of then for no less time; hard
 /// span 4 without a weak layer, more than rung 11 for more time.
 pub const LADDER: [Quality; 13] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
@@ -289,11 +290,18 @@ pub const LADDER: [Quality; 13] = {
     [
         rung([HARD_SPAN, SOFT_SPAN, 0], W, D, 0.0, NO_WEAK),
         rung([HARD_SPAN, 4, 0], W, D, 0.0, NO_WEAK),
-        rung([HARD_SPAN, 8, 0], W, D, 0.0, NO_WEAK),
-        rung([HARD_SPAN, 8, 0], 0.035, D, 0.0, NO_WEAK),
+        // Hard features of paths under 0.05 and 0.1 soft: cheaper than
+        // soft span 8 alone (0.93) and the ray weight 0.035 (0.81) for the
+        // dB they cost (docs/performance.md, "The ladder retuned").
+        rung([HARD_SPAN, 8, 0], W, D, 0.05, NO_WEAK),
+        rung([HARD_SPAN, 8, 0], W, D, 0.1, NO_WEAK),
         rung([HARD_SPAN, 8, 0], W, D, 0.2, NO_WEAK),
-        rung([HARD_SPAN, 8, 0], 0.05, D, 0.2, NO_WEAK),
-        rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.5, 0.04)),
+        // A weak layer below 0.3, not 0.5: 1.2 dB more for 2 % more time,
+        // and more than the ray weight 0.05 with soft weak paths, which it
+        // replaces, for less time; split at a spread of 0.04, then 0.08
+        // (docs/performance.md, "The ladder retuned").
+        rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.04)),
+        rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.08)),
         rung([HARD_SPAN, 8, 4], W, D, 0.0, weak_split(0.5, 0.16)),
         rung([HARD_SPAN, 8, 8], 0.05, D, 0.2, weak(0.5)),
         rung([2, 8, 8], 0.05, D, 0.3, NO_WEAK),
