@@ -290,9 +290,10 @@ pub const LADDER: [Quality; 13] = {
     [
         rung([HARD_SPAN, SOFT_SPAN, 0], W, D, 0.0, NO_WEAK),
         rung([HARD_SPAN, 4, 0], W, D, 0.0, NO_WEAK),
-        // Hard features of paths under 0.05 and 0.1 soft: cheaper than
-        // soft span 8 alone (0.93) and the ray weight 0.035 (0.81) for the
-        // dB they cost (docs/performance.md, "The ladder retuned").
+        // Hard features of paths under 0.05 and 0.1 soft: rung 2 costs what
+        // the ray weight 0.035 did (0.81 of rung 0) for 2.2 dB more, rung 3
+        // (0.70) fills the gap down to rung 4 (docs/performance.md, "The
+        // ladder retuned").
         rung([HARD_SPAN, 8, 0], W, D, 0.05, NO_WEAK),
         rung([HARD_SPAN, 8, 0], W, D, 0.1, NO_WEAK),
         rung([HARD_SPAN, 8, 0], W, D, 0.2, NO_WEAK),
