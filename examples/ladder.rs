@@ -5,7 +5,7 @@
 //! scale below 1 render smaller and are scaled up with the player's
 //! up-scaler, as the player shows them.
 //!
-//!     cargo run --release --example ladder -- [--size WxH] [--step N] [--from A --to B] [--repeats N] [CONFIG ...]
+//!     cargo run --release --example ladder -- [--size WxH] [--step N] [--from A --to B] [--repeats N] [--timeline FILE] [--each] [CONFIG ...]
 //!
 //! A configuration is a comma-separated list of `sN` (square), `hN` (hard
 //! span), `fN` (soft span), `tN` (textured fill through curved glass
@@ -80,6 +80,8 @@ fn main() -> Result<(), String> {
     let (mut size, mut step, mut repeats) = ((1920, 1080), 1, 2);
     let (mut from, mut to) = (0.0f32, f32::INFINITY);
     let mut specs = vec!["default".to_string()];
+    let mut timeline = intro::builtin();
+    let mut each = false;
     while !args.is_empty() {
         let a = args.remove(0);
         let mut value = || if args.is_empty() { Err(format!("{a} needs a value")) } else { Ok(args.remove(0)) };
@@ -93,12 +95,13 @@ fn main() -> Result<(), String> {
             "--from" => from = value()?.parse().map_err(|_| "--from T")?,
             "--to" => to = value()?.parse().map_err(|_| "--to T")?,
             "--repeats" => repeats = value()?.parse().map_err(|_| "--repeats N")?,
+            "--each" => each = true,
+            "--timeline" => timeline = intro::load(std::path::Path::new(&value()?))?,
             _ => specs.push(a),
         }
     }
     let configs: Vec<Config> = specs.iter().map(|s| parse(s)).collect::<Result<_, _>>()?;
     let (w, h) = size;
-    let timeline = intro::builtin();
     let song = raytro::audio::builtin();
     let times: Vec<f32> = (0..timeline.duration().floor() as u32).step_by(step).map(|s| s as f32 + 0.5).filter(|t| (from..=to).contains(t)).collect();
     let mut meters: Vec<Meter> = configs.iter().map(|_| Meter { ms: vec![], ratio: vec![], psnr: vec![], points: 0, rays: 0, glass: vec![] }).collect();
@@ -140,7 +143,12 @@ fn main() -> Result<(), String> {
             mt.psnr.push(e.psnr.min(99.0));
             mt.glass.push((26.0..54.0).contains(&t));
         }
-        eprint!(".");
+        if each {
+            let row: Vec<String> = meters.iter().map(|m| format!("{:7.2} ms {:5.2} dB", m.ms.last().unwrap(), m.psnr.last().unwrap())).collect();
+            eprintln!("{t:6.1} {}", row.join("  "));
+        } else {
+            eprint!(".");
+        }
     }
     eprintln!();
     println!("{w}x{h}, {} moments (every {step} s from 0.5), best of {repeats} side by side", times.len());
