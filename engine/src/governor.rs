@@ -22,8 +22,9 @@ pub const LEVELS: u32 = 20;
 /// Lowest automatic scale, in levels: a quarter of the side.
 pub const MIN_LEVEL: u32 = 5;
 /// Share of the frame period allowed for a frame's work, rendering and
-/// scaling up; the rest is for presenting and the jitter of the machine.
-pub const FRAME_SHARE: f32 = 0.8;
+/// scaling up; the rest is for presenting and the jitter of the machine
+/// (0.9 against 0.8: docs/performance.md, "A budget of 0.9 of the period").
+pub const FRAME_SHARE: f32 = 0.9;
 /// A step up is taken when it is predicted to need at most this share of
 /// the budget; the gap to the budget is the hysteresis.
 const RAISE_FIT: f32 = 0.9;
