@@ -15,6 +15,9 @@
 //! more than X), `c0` (no containment culling: the same
 //! pixels), `xS`
 //! (scale), `qN` (rung N of the engine's ladder) or `default`.
+//! `--timeline FILE` measures another timeline (each against its own
+//! reference); `--each` prints every moment's times and errors, the
+//! reference's time first, instead of a dot.
 
 use raytro::engine::frame::Frame;
 use raytro::engine::governor::internal_size;
@@ -110,7 +113,12 @@ fn main() -> Result<(), String> {
     let mut inner = reference.clone();
     for &t in &times {
         let m = intro::moment(&timeline, &song, t);
-        render::render_reference(&Frame::new(&m.scene, &m.texts, w, h), &Settings::default(), &mut reference);
+        let mut reference_ms = f64::INFINITY;
+        for _ in 0..repeats {
+            let start = Instant::now();
+            render::render_reference(&Frame::new(&m.scene, &m.texts, w, h), &Settings::default(), &mut reference);
+            reference_ms = reference_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        }
         let mut best = vec![f64::INFINITY; configs.len()];
         for _ in 0..repeats {
             for (i, c) in configs.iter().enumerate() {
@@ -145,7 +153,7 @@ fn main() -> Result<(), String> {
         }
         if each {
             let row: Vec<String> = meters.iter().map(|m| format!("{:7.2} ms {:5.2} dB", m.ms.last().unwrap(), m.psnr.last().unwrap())).collect();
-            eprintln!("{t:6.1} {}", row.join("  "));
+            eprintln!("{t:6.1} reference {reference_ms:7.2} ms  {}", row.join("  "));
         } else {
             eprint!(".");
         }
