@@ -49,7 +49,7 @@ RENDER OPTIONS:
     --size WxH          image size [default: 1280x720]
     --out PATH          PNG file, or a directory for --from/--to (frame_00000.png ...)
     --square N          adaptive square size [default: 8]
-    --quality N         quality rung, 0 (the default) to 12 (cheapest); sets the square
+    --quality N         quality rung, 0 (the default) to 11 (cheapest); sets the square
     --rule RULE         refinement rule: improved or thesis [default: improved]
     --reference         trace every pixel (the per-pixel reference)
     --points            paint the points the subdivision traced magenta

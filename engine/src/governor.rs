@@ -38,19 +38,20 @@ const RAISE_AFTER: u32 = 10;
 /// Cost of each rung of [`LADDER`] at full resolution relative to rung 0:
 /// measured at 1920x1080 over the intro (docs/performance.md, "The textured
 /// fill through mirrors and glass", for rungs 2, 3, 5 and 6 "The ladder
-/// retuned", for rung 12 "A rung at square 16").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.81, 0.70, 0.586, 0.52, 0.46, 0.376, 0.348, 0.334, 0.292, 0.240, 0.205];
+/// retuned", for rung 11 "A rung at square 16"; rung 9 of then left out in
+/// "Rung 9 left out").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.81, 0.70, 0.586, 0.52, 0.46, 0.376, 0.348, 0.292, 0.240, 0.205];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).
 const SCALE_FIXED: f32 = 0.55;
 /// The rung the ladder lowers the scale at: the last, so that the costs
 /// keep falling along the list. Before the layered fill it was the rung of
-/// hard span 2 with soft weak paths (now 9): at 0.2 of rung 0's time it had
+/// hard span 2 with soft weak paths (since left out): at 0.2 of rung 0's time it had
 /// 26.2 / 24.2 dB mean / worst at scale 0.35, hard span 4 (since left out) at 0.5
 /// 26.1 / 22.9, rung 0 at 0.25 25.9 / 23.2 (docs/performance.md, "The
-/// ladder governor"). The last rung is now rung 11 at square 16, which
-/// costs less than rung 11 at 0.5 for 6.7 dB more, and at 0.35 what rung 11
+/// ladder governor"). The last rung is now rung 10 at square 16, which
+/// costs less than rung 10 at 0.5 for 6.7 dB more, and at 0.35 what rung 10
 /// costs there, for 0.2 dB less (docs/performance.md, "A rung at square 16").
 const SCALED_RUNG: u32 = LADDER.len() as u32 - 1;
 /// Highest scale of the ladder below 1, in levels: the old scaled rung at 0.7 costs as
@@ -87,7 +88,7 @@ pub struct Step {
 
 impl Step {
     /// `base` with the rung's spans and ray limits, and its square relative
-    /// to the default one (rung 12 doubles the caller's square); the rule
+    /// to the default one (rung 11 doubles the caller's square); the rule
     /// and instruction set stay the caller's.
     pub fn settings(&self, base: &Settings) -> Settings {
         let q = &LADDER[self.rung as usize];

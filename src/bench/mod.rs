@@ -72,7 +72,7 @@ const RULES: [Rule; 2] = [Rule::Thesis, Rule::Improved];
 /// the last without a weak layer, three of the layered ones of hard span
 /// 1 (rung 5 lies between rungs 4 and 6), the cheapest at square 8 and the
 /// one at square 16.
-const RUNGS: [u32; 6] = [4, 6, 7, 8, 11, 12];
+const RUNGS: [u32; 6] = [4, 6, 7, 8, 10, 11];
 
 /// The scene and texts of `config` at `t`.
 type SceneTexts<'a> = (Scene, List<Text<'a>, MAX_TEXTS>);

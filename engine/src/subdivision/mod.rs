@@ -276,15 +276,18 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// the intro: docs/performance.md, "A ladder of quality", "The layered
 /// fill", "Splitting where the weak layer varies" and "The textured fill
 /// through mirrors and glass"; rungs 2, 3, 5 and 6 were retuned in "The ladder
-/// retuned". Rungs 5, 6, 7, 8, 10, 11 and 12 have a weak
-/// layer, split where it varies at rungs 5, 6 and 7; rung 12 is rung 11 at
-/// square 16 ("A rung at square 16"); from rung 7 the textured fill
-/// follows rays bent by glass (over 4 pixels at rung 7, 8 below), which
-/// costs 0.4 to 0.9 dB over the intro for 7 to 10 % less time. The rungs
-/// with a depth cap of 4 and with hard span 2 alone that the layered fill
-/// left out had more error than the rungs 6 and 8 of then for no less time; hard
-/// span 4 without a weak layer, more than rung 11 for more time.
-pub const LADDER: [Quality; 13] = {
+/// retuned". Rungs 5 to 11 have a weak layer, split where it varies at
+/// rungs 5, 6 and 7; rung 11 is rung 10 at square 16 ("A rung at square
+/// 16"); from rung 7 the textured fill follows rays bent by glass (over 4
+/// pixels at rung 7, 8 below), which costs 0.4 to 0.9 dB over the intro for
+/// 7 to 10 % less time. The rungs with a depth cap of 4 and with hard span
+/// 2 alone that the layered fill left out had more error than the rungs 6
+/// and 8 of then for no less time; hard span 4 without a weak layer, more
+/// than rung 10 for more time. Hard span 2 with soft weak paths (rung 9
+/// until "Rung 9 left out") cost more than rung 8 in the glass and mirror
+/// frames, and lay 0.5 dB under the line from rung 8 to the next over the
+/// intro.
+pub const LADDER: [Quality; 12] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     let cheapest_at_8 = rung([4, 8, 8], 0.05, D, 0.0, weak(0.5));
     [
@@ -305,13 +308,10 @@ pub const LADDER: [Quality; 13] = {
         rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.08)),
         rung([HARD_SPAN, 8, 4], W, D, 0.0, weak_split(0.5, 0.16)),
         rung([HARD_SPAN, 8, 8], 0.05, D, 0.2, weak(0.5)),
-        rung([2, 8, 8], 0.05, D, 0.3, NO_WEAK),
-        // No depth cap: at 4 it saved no time over the intro and darkened
-        // light trapped in the glass (docs/performance.md, "Rung 9").
         rung([2, 8, 8], 0.05, D, 0.0, weak(0.5)),
         cheapest_at_8,
         // Before the scale drops: in the glass and mirror frames as cheap
-        // as rung 11 at half the side, for 3.8 dB more (its corners are
+        // as rung 10 at half the side, for 3.8 dB more (its corners are
         // traced at full resolution, and nothing is scaled up).
         at_square(cheapest_at_8, 16),
     ]
