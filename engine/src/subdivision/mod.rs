@@ -285,8 +285,8 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// and 8 of then for no less time; hard span 4 without a weak layer, more
 /// than rung 10 for more time. Hard span 2 with soft weak paths (rung 9
 /// until "Rung 9 left out") cost more than rung 8 in the glass and mirror
-/// frames, and lay 0.5 dB under the line from rung 8 to the next over the
-/// intro.
+/// frames, and lay 0.5 to 1.1 dB under the line from rung 8 to the next
+/// over the intro.
 pub const LADDER: [Quality; 12] = {
     use crate::tracer::{MAX_DEPTH as D, MIN_RAY_WEIGHT as W};
     let cheapest_at_8 = rung([4, 8, 8], 0.05, D, 0.0, weak(0.5));
