@@ -9,7 +9,7 @@
 use super::refine::Refiner;
 use super::scratch::Square;
 use crate::color::unpack;
-use crate::features::{checker_cell, checker_color, compose, resolve, CheckerTexture, Sample};
+use crate::features::{checker_cell, checker_color, compose, resolve, Sample};
 use crate::simd::{Real, LANES};
 use crate::vec::V3;
 
@@ -53,9 +53,12 @@ impl Refiner<'_> {
 
     /// The checker of the corners' textured node re-evaluated per pixel over
     /// bilinear light: each corner is shaded and encoded on both colours of
-    /// the checker (`base ∘ factor + rest`); the ray that reaches the node is
-    /// interpolated between the corners and meets the plane, and the cell
-    /// it meets picks which of the two interpolated colours the pixel shows.
+    /// the checker (`base ∘ factor + rest`); where the ray that reaches the
+    /// node, interpolated between the corners, meets the plane picks which
+    /// of the two interpolated colours the pixel shows. That point's plane
+    /// coordinates are a ratio of two functions linear in the ray's
+    /// direction (for one origin), so the fill interpolates their numerators
+    /// and denominator, projected at the corners, and divides per pixel.
     #[inline(always)]
     pub(super) fn fill_textured<R: Real>(&mut self, r: Square, c: [&Sample; 4]) {
         let Some(tex) = self.tracer.texture(c[0].object) else {
@@ -64,17 +67,25 @@ impl Refiner<'_> {
         // Lane k: corner k % 4 on checker colour k / 4.
         let second = R::gather(|k| (k / 4) as f32).gt(R::splat(0.5));
         let base = checker_color::<R>(second, V3::splat(tex.color), V3::splat(tex.color2));
-        let factor = V3::<R>::new(R::gather(|k| c[k % 4].base_factor[0]), R::gather(|k| c[k % 4].base_factor[1]), R::gather(|k| c[k % 4].base_factor[2]));
-        let rest = V3::<R>::new(R::gather(|k| c[k % 4].rest[0]), R::gather(|k| c[k % 4].rest[1]), R::gather(|k| c[k % 4].rest[2]));
+        let (factor, rest) = (corner_lanes::<R>(c, |s| s.base_factor), corner_lanes::<R>(c, |s| s.rest));
         let encoded = resolve(compose(base, factor, rest), self.tracer.fade());
+        // The ray `o + d t` meets the plane at `t = (c - o)·n / d·n`; its
+        // coordinates there along the axes, times `d·n`, are `(o - c)·u d·n
+        // + (c - o)·n d·u` and the same along `v`.
+        let (o, d) = (corner_lanes::<R>(c, |s| s.texture_origin), corner_lanes::<R>(c, |s| s.texture_dir));
+        let (normal, from_center) = (V3::splat(tex.normal), o - V3::splat(tex.center));
+        let (d_n, to_plane) = (d.dot(normal), R::splat(0.0) - from_center.dot(normal));
+        let (u, v) = (V3::splat(tex.u), V3::splat(tex.v));
+        let along_u = from_center.dot(u) * d_n + to_plane * d.dot(u);
+        let along_v = from_center.dot(v) * d_n + to_plane * d.dot(v);
+        let projected = [along_u.to_array(), along_v.to_array(), d_n.to_array()];
         // Channels: red, green, blue on either checker colour, then the
-        // ray's origin and direction.
-        let corners: [[f32; 12]; 4] = core::array::from_fn(|i| {
+        // plane coordinates' numerators and their denominator.
+        let corners: [[f32; 9]; 4] = core::array::from_fn(|i| {
             let e = |k: usize, j: usize| encoded[k][i + j] as f32;
-            let (o, d) = (c[i].texture_origin, c[i].texture_dir);
-            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), o[0], o[1], o[2], d[0], d[1], d[2]]
+            [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), projected[0][i], projected[1][i], projected[2][i]]
         });
-        self.fill_with::<R, 12, CheckerShade>(r, corners, CheckerShade(tex));
+        self.fill_with::<R, 9, CheckerShade>(r, corners, CheckerShade(tex.inv_scale));
     }
 
     /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
@@ -167,6 +178,13 @@ impl Refiner<'_> {
     }
 }
 
+/// A vector of the four corners' `f` in lanes: lane `k` holds corner `k % 4`.
+/// A function, not a closure, so that it keeps the caller's instruction set.
+#[inline(always)]
+fn corner_lanes<R: Real>(c: [&Sample; 4], f: fn(&Sample) -> [f32; 3]) -> V3<R> {
+    V3::new(R::gather(|k| f(c[k % 4])[0]), R::gather(|k| f(c[k % 4])[1]), R::gather(|k| f(c[k % 4])[2]))
+}
+
 /// What a fill makes of its interpolated channels: eight packed colours.
 trait Shade<const N: usize> {
     fn shade<R: Real>(&self, channels: &[R; N]) -> [u32; LANES];
@@ -182,22 +200,17 @@ impl Shade<3> for BilinearShade {
     }
 }
 
-/// Red, green and blue on either checker colour, chosen by the cell where
-/// the ray whose origin and direction follow meets the plane.
-struct CheckerShade(CheckerTexture);
+/// Red, green and blue on either checker colour, chosen by the cell at the
+/// plane coordinates the last three channels give (numerators, denominator);
+/// the checker's cells per unit.
+struct CheckerShade(f32);
 
-impl Shade<12> for CheckerShade {
+impl Shade<9> for CheckerShade {
     #[inline(always)]
-    fn shade<R: Real>(&self, ch: &[R; 12]) -> [u32; LANES] {
-        let tex = &self.0;
-        let (origin, dir) = (V3::new(ch[6], ch[7], ch[8]), V3::new(ch[9], ch[10], ch[11]));
-        let (center, normal) = (V3::splat(tex.center), V3::splat(tex.normal));
-        // The lengths of the interpolated directions do not matter: the
-        // point where each line meets the plane does.
-        let t = (center - origin).dot(normal) / dir.dot(normal);
-        let from_center = origin + dir * t - center;
-        let local = V3::new(from_center.dot(V3::splat(tex.u)), from_center.dot(V3::splat(tex.v)), R::splat(0.0));
-        let (second, _) = checker_cell(local, R::splat(tex.inv_scale));
+    fn shade<R: Real>(&self, ch: &[R; 9]) -> [u32; LANES] {
+        let inv_d_n = R::splat(1.0) / ch[8];
+        let local = V3::new(ch[6] * inv_d_n, ch[7] * inv_d_n, R::splat(0.0));
+        let (second, _) = checker_cell(local, R::splat(self.0));
         let c = checker_color(second, V3::new(ch[0], ch[1], ch[2]), V3::new(ch[3], ch[4], ch[5]));
         round_and_pack(c.x, c.y, c.z)
     }
