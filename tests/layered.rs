@@ -1,8 +1,8 @@
 //! The layered fill on moments of the intro: a weak layer that no traced
 //! path falls into changes no pixel at any rung (so the layered code path
-//! gives today's frames), a real one traces fewer rays for an error that
-//! stays bounded, and splitting where the weak layer varies buys back error
-//! for rays.
+//! gives today's frames), nor do soft features below it; a real one traces
+//! fewer rays for an error that stays bounded, and splitting where the weak
+//! layer varies buys back error for rays.
 
 use raytro::engine::subdivision::{Settings, LADDER};
 use raytro::engine::timeline::Timeline;
@@ -40,6 +40,25 @@ fn a_weak_layer_below_every_traced_path_changes_no_pixel() {
             let (frame, layered_stats) = adaptive(&t, time, &layered);
             assert!(frame == today, "t = {time}, rung {rung}: the layered path changed pixels");
             assert_eq!(layered_stats, stats, "t = {time}, rung {rung}");
+        }
+    }
+}
+
+#[test]
+fn soft_features_below_the_weak_layer_change_no_pixel() {
+    // A path weaker than `weak_below` puts its features in no signature, so
+    // making the hard features of paths weaker still soft is inert: no rung
+    // needs both.
+    let t = intro::builtin();
+    for time in moments(&t) {
+        for (rung, q) in LADDER.iter().enumerate().filter(|(_, q)| q.limits.weak_below > 0.0) {
+            assert!(q.limits.soft_below == 0.0 || q.limits.soft_below > q.limits.weak_below, "rung {rung} sets an inert soft_below");
+            let s = q.apply(&Settings::default());
+            let mut soft = s;
+            soft.limits.soft_below = s.limits.weak_below;
+            let ((today, stats), (frame, soft_stats)) = (adaptive(&t, time, &s), adaptive(&t, time, &soft));
+            assert!(frame == today, "t = {time}, rung {rung}: soft features below the weak layer changed pixels");
+            assert_eq!(soft_stats, stats, "t = {time}, rung {rung}");
         }
     }
 }

@@ -307,7 +307,9 @@ pub const LADDER: [Quality; 12] = {
         rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.04)),
         rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.08)),
         rung([HARD_SPAN, 8, 4], W, D, 0.0, weak_split(0.5, 0.16)),
-        rung([HARD_SPAN, 8, 8], 0.05, D, 0.2, weak(0.5)),
+        // (Its hard features of paths under 0.2 were soft until "Soft
+        // features under the weak layer": inert under a weak layer below 0.5.)
+        rung([HARD_SPAN, 8, 8], 0.05, D, 0.0, weak(0.5)),
         rung([2, 8, 8], 0.05, D, 0.0, weak(0.5)),
         cheapest_at_8,
         // Before the scale drops: in the glass and mirror frames as cheap

@@ -84,10 +84,11 @@ impl Tracer {
         let none = R::splat(1.0).lt(R::splat(0.0));
         let below = |limit: f32| if limit > 0.0 { node.active & weight.lt(R::splat(limit)) } else { none };
         // Paths weaker than `soft_below` keep their features soft (a cheaper
-        // rung); those of the weak layer go into no signature.
-        let weak = below(self.limits.soft_below);
+        // rung); those of the weak layer go into no signature, not even the
+        // soft one (where a square is larger than the soft span, it splits).
         let layered = below(self.limits.weak_below);
         let signed = node.active & !layered;
+        let weak = below(self.limits.soft_below) & signed;
         if SIG {
             trail.visit(signed, weak, id, node.kind);
         }
