@@ -97,8 +97,9 @@ impl Refiner<'_> {
         let (w, h) = ((r.x1 - r.x0) as f32, (r.y1 - r.y0) as f32);
         let (inv_w, inv_h) = (if w > 0.0 { 1.0 / w } else { 0.0 }, if h > 0.0 { 1.0 / h } else { 0.0 });
         let x_end = self.fill_last_column(r);
-        // Only the bilinear fill: the textured one's twelve channels would add
-        // about 1 KB to the 64 KiB build for the fewer small squares it fills.
+        // Only the bilinear fill: the textured one would add about 1 KB to
+        // the 64 KiB build (measured with its twelve channels of then) for
+        // the fewer small squares it fills.
         match x_end + 1 - r.x0 as usize {
             _ if N != 3 => {}
             2 => return self.fill_rows_packed::<R, N, S, 2>(r, c, shade, [inv_w, inv_h]),
