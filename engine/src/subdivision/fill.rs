@@ -85,7 +85,7 @@ impl Refiner<'_> {
             let e = |k: usize, j: usize| encoded[k][i + j] as f32;
             [e(0, 0), e(1, 0), e(2, 0), e(0, 4), e(1, 4), e(2, 4), projected[0][i], projected[1][i], projected[2][i]]
         });
-        self.fill_with::<R, 9, CheckerShade>(r, corners, CheckerShade(tex.inv_scale));
+        self.fill_with::<R, 9, CheckerShade>(r, corners, CheckerShade { inv_scale: tex.inv_scale });
     }
 
     /// Interpolates `N` channels given at the corners `[c00, c10, c01, c11]`
@@ -202,16 +202,18 @@ impl Shade<3> for BilinearShade {
 }
 
 /// Red, green and blue on either checker colour, chosen by the cell at the
-/// plane coordinates the last three channels give (numerators, denominator);
-/// the checker's cells per unit.
-struct CheckerShade(f32);
+/// plane coordinates the last three channels give (numerators, denominator).
+struct CheckerShade {
+    /// The checker's cells per unit.
+    inv_scale: f32,
+}
 
 impl Shade<9> for CheckerShade {
     #[inline(always)]
     fn shade<R: Real>(&self, ch: &[R; 9]) -> [u32; LANES] {
         let inv_d_n = R::splat(1.0) / ch[8];
         let local = V3::new(ch[6] * inv_d_n, ch[7] * inv_d_n, R::splat(0.0));
-        let (second, _) = checker_cell(local, R::splat(self.0));
+        let (second, _) = checker_cell(local, R::splat(self.inv_scale));
         let c = checker_color(second, V3::new(ch[0], ch[1], ch[2]), V3::new(ch[3], ch[4], ch[5]));
         round_and_pack(c.x, c.y, c.z)
     }
