@@ -12,6 +12,7 @@ use crate::color::unpack;
 use crate::features::{checker_cell, checker_color, compose, resolve, Sample};
 use crate::simd::{Real, LANES};
 use crate::vec::V3;
+use glam::Vec3;
 
 impl Refiner<'_> {
     /// The grid rows a fill of `r` writes: its own, up to the next square's
@@ -67,12 +68,15 @@ impl Refiner<'_> {
         // Lane k: corner k % 4 on checker colour k / 4.
         let second = R::gather(|k| (k / 4) as f32).gt(R::splat(0.5));
         let base = checker_color::<R>(second, V3::splat(tex.color), V3::splat(tex.color2));
-        let (factor, rest) = (corner_lanes::<R>(c, |s| s.base_factor), corner_lanes::<R>(c, |s| s.rest));
+        let corner = |k: usize| c[k % 4];
+        let factor = V3::<R>::gather(|k| Vec3::from_array(corner(k).base_factor));
+        let rest = V3::<R>::gather(|k| Vec3::from_array(corner(k).rest));
         let encoded = resolve(compose(base, factor, rest), self.tracer.fade());
         // The ray `o + d t` meets the plane at `t = (c - o)·n / d·n`; its
         // coordinates there along the axes, times `d·n`, are `(o - c)·u d·n
         // + (c - o)·n d·u` and the same along `v`.
-        let (o, d) = (corner_lanes::<R>(c, |s| s.texture_origin), corner_lanes::<R>(c, |s| s.texture_dir));
+        let o = V3::<R>::gather(|k| Vec3::from_array(corner(k).texture_origin));
+        let d = V3::<R>::gather(|k| Vec3::from_array(corner(k).texture_dir));
         let (normal, from_center) = (V3::splat(tex.normal), o - V3::splat(tex.center));
         let (d_n, to_plane) = (d.dot(normal), R::splat(0.0) - from_center.dot(normal));
         let (u, v) = (V3::splat(tex.u), V3::splat(tex.v));
@@ -177,13 +181,6 @@ impl Refiner<'_> {
             gy += n_rows;
         }
     }
-}
-
-/// A vector of the four corners' `f` in lanes: lane `k` holds corner `k % 4`.
-/// A function, not a closure, so that it keeps the caller's instruction set.
-#[inline(always)]
-fn corner_lanes<R: Real>(c: [&Sample; 4], f: fn(&Sample) -> [f32; 3]) -> V3<R> {
-    V3::new(R::gather(|k| f(c[k % 4])[0]), R::gather(|k| f(c[k % 4])[1]), R::gather(|k| f(c[k % 4])[2]))
 }
 
 /// What a fill makes of its interpolated channels: eight packed colours.
