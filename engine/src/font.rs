@@ -138,7 +138,8 @@ impl<'a> Layout<'a> {
     }
 
     /// Fraction of pixel `(x, y)` covered by ink, with the glyphs shifted by
-    /// `shift` font pixels.
+    /// `shift` font pixels: the definition [`Layout::draw`] is tested against.
+    #[cfg(test)]
     fn coverage(&self, x: u32, y: u32, shift: f32) -> f32 {
         let inv = 1.0 / self.cell;
         let (fx0, fy0) = ((x as f32 - self.left) * inv - shift, (y as f32 - self.top) * inv - shift);
@@ -165,23 +166,13 @@ impl<'a> Layout<'a> {
         (area / (inv * inv)).min(1.0)
     }
 
-    /// [`Layout::coverage`] in a row drawn left to right: a pixel inside one
-    /// font column has the coverage of the last pixel inside it (`last`).
-    fn coverage_along(&self, x: u32, y: u32, shift: f32, last: &mut (i32, f32)) -> f32 {
-        let inv = 1.0 / self.cell;
-        let fx0 = (x as f32 - self.left) * inv - shift;
-        let column = fx0 as i32;
-        if fx0 < 0.0 || fx0 + inv > (column + 1) as f32 {
-            return self.coverage(x, y, shift);
-        }
-        if last.0 != column {
-            *last = (column, self.coverage(x, y, shift));
-        }
-        last.1
-    }
-
     /// Draws the line over the rows `y0 ..` of a frame `width` pixels wide held
-    /// in `rows` (a band), blending in encoded colour.
+    /// in `rows` (a band), blending in encoded colour. The box filter is
+    /// separable: a pixel's ink is the sum, over the font rows it overlaps,
+    /// of that overlap times the font row's ink across the pixel, which is
+    /// the same for every pixel of a column. So each font row's ink across
+    /// the columns is found once per [`RUN`] columns of a band, and a pixel
+    /// costs a multiply-add per font row it overlaps.
     pub fn draw(&self, rows: &mut [u32], width: u32, y0: u32) {
         if self.alpha <= 0.0 || self.cell <= 0.0 || width == 0 || self.text.is_empty() {
             return;
@@ -191,23 +182,86 @@ impl<'a> Layout<'a> {
         let clip = |lo: f32, hi: f32, max: u32| ((lo.max(0.0) as u32).min(max), (libm::ceilf(hi.max(0.0)) as u32).min(max));
         let (x_lo, x_hi) = clip(self.left, self.left + span_w + self.cell, width);
         let (y_lo, y_hi) = clip(self.top - y0 as f32, self.top - y0 as f32 + (GLYPH_H as f32 + 1.0) * self.cell, height);
-        for y in y_lo..y_hi {
-            let (mut last_shadow, mut last_ink) = ((-1, 0.0), (-1, 0.0));
-            for x in x_lo..x_hi {
-                let p = &mut rows[(y * width + x) as usize];
-                let shadow = self.coverage_along(x, y + y0, SHADOW_OFFSET, &mut last_shadow) * SHADOW_ALPHA * self.alpha;
-                let ink = self.coverage_along(x, y + y0, 0.0, &mut last_ink) * self.alpha;
-                if shadow > 0.0 || ink > 0.0 {
-                    let bg = unpack(*p);
-                    let c: [u32; 3] = core::array::from_fn(|k| {
-                        let v = bg[k] as f32 * (1.0 - shadow);
-                        (v + (self.rgb[k] as f32 - v) * ink + 0.5) as u32
-                    });
-                    *p = pack(c[0].min(255), c[1].min(255), c[2].min(255));
+        let inv = 1.0 / self.cell;
+        // The shadow's layer, then the ink's: shift and opacity.
+        let layers = [(SHADOW_OFFSET, SHADOW_ALPHA * self.alpha), (0.0, self.alpha)];
+        let mut x0 = x_lo;
+        while x0 < x_hi {
+            let n = ((x_hi - x0) as usize).min(RUN);
+            let mut across = [[[0.0f32; RUN]; GLYPH_H as usize]; 2];
+            let mut found = [[false; GLYPH_H as usize]; 2];
+            for y in y_lo..y_hi {
+                let mut opacity = [[0.0f32; RUN]; 2];
+                for (k, &(shift, alpha)) in layers.iter().enumerate() {
+                    let fy0 = (y0 as f32 + y as f32 - self.top) * inv - shift;
+                    let fy1 = fy0 + inv;
+                    let mut cy = fy0.max(0.0) as usize;
+                    while (cy as f32) < fy1 && cy < GLYPH_H as usize {
+                        if !found[k][cy] {
+                            self.ink_across(cy, x0, shift, &mut across[k][cy][..n]);
+                            found[k][cy] = true;
+                        }
+                        let oy = fy1.min(cy as f32 + 1.0) - fy0.max(cy as f32);
+                        for (o, a) in opacity[k][..n].iter_mut().zip(&across[k][cy][..n]) {
+                            *o += oy * a;
+                        }
+                        cy += 1;
+                    }
+                    // Area in font pixels over the pixel's own area in them.
+                    for o in &mut opacity[k][..n] {
+                        *o = (*o * self.cell * self.cell).min(1.0) * alpha;
+                    }
+                }
+                let row = (y * width + x0) as usize;
+                for (i, p) in rows[row..row + n].iter_mut().enumerate() {
+                    let (shadow, ink) = (opacity[0][i], opacity[1][i]);
+                    if shadow > 0.0 || ink > 0.0 {
+                        *p = blend(*p, self.rgb, shadow, ink);
+                    }
                 }
             }
+            x0 += n as u32;
         }
     }
+
+    /// The ink of font row `cy` across each column of pixels from `x0` on,
+    /// one per entry of `out`, in font pixels, with the glyphs shifted by
+    /// `shift` font pixels.
+    fn ink_across(&self, cy: usize, x0: u32, shift: f32, out: &mut [f32]) {
+        let inv = 1.0 / self.cell;
+        let bytes = self.text.as_bytes();
+        for (i, o) in out.iter_mut().enumerate() {
+            let fx0 = (x0 as f32 + i as f32 - self.left) * inv - shift;
+            let fx1 = fx0 + inv;
+            let mut cx = fx0.max(0.0) as u32;
+            let mut ink = 0.0;
+            while (cx as f32) < fx1 {
+                let (ch, col) = ((cx / ADVANCE) as usize, cx % ADVANCE);
+                if ch >= bytes.len() {
+                    break;
+                }
+                if col < GLYPH_W && glyph(bytes[ch])[cy] >> (GLYPH_W - 1 - col) & 1 != 0 {
+                    ink += fx1.min(cx as f32 + 1.0) - fx0.max(cx as f32);
+                }
+                cx += 1;
+            }
+            *o = ink;
+        }
+    }
+}
+
+/// Columns of pixels a line is drawn in at a time: its font rows' ink
+/// across them is kept on the stack (7 KB).
+const RUN: usize = 128;
+
+/// The encoded colour `bg` darkened by `shadow`, then covered by `ink` of `rgb`.
+fn blend(bg: u32, rgb: [u8; 3], shadow: f32, ink: f32) -> u32 {
+    let bg = unpack(bg);
+    let c: [u32; 3] = core::array::from_fn(|k| {
+        let v = bg[k] as f32 * (1.0 - shadow);
+        (v + (rgb[k] as f32 - v) * ink + 0.5) as u32
+    });
+    pack(c[0].min(255), c[1].min(255), c[2].min(255))
 }
 
 #[cfg(test)]
@@ -257,16 +311,27 @@ mod tests {
     }
 
     #[test]
-    fn coverage_along_a_row_is_the_coverage() {
-        for cell in [0.7, 1.0, 2.5, 24.7] {
-            let l = Layout { text: "RAYTRO 64K", left: 3.0, top: 1.0, cell, rgb: [255; 3], alpha: 1.0 };
-            for y in (0..(8.0 * cell) as u32 + 2).step_by(1 + cell as usize / 4) {
-                for shift in [0.0, SHADOW_OFFSET] {
-                    let mut last = (-1, 0.0);
-                    for x in 0..(61.0 * cell) as u32 + 4 {
-                        let (along, exact) = (l.coverage_along(x, y, shift, &mut last), l.coverage(x, y, shift));
-                        assert!((along - exact).abs() < 1e-5, "cell {cell}, pixel ({x}, {y}), shift {shift}: {along} against {exact}");
-                    }
+    fn drawn_pixels_blend_the_coverage() {
+        // Small text (under a pixel per font pixel) to titles, at whole and
+        // fractional positions, partly off the frame and wider than a run,
+        // over a patterned background, drawn band by band: each pixel is the
+        // blend of its coverage by the shadow and the ink, to a step.
+        let (w, h): (u32, u32) = (300, 90);
+        for cell in [0.3, 0.7, 1.0, 2.5, 3.7, 10.0, 24.7] {
+            for (left, top) in [(3.0, 1.0), (-7.5, 2.25), (10.3, -4.9), (150.6, 40.0)] {
+                let l = Layout { text: "RAYTRO 64K, a b?", left, top, cell, rgb: [250, 200, 30], alpha: 0.8 };
+                let background: Vec<u32> = (0..w * h).map(|i| i.wrapping_mul(2_654_435_761) & 0x00ff_ffff).collect();
+                let mut drawn = background.clone();
+                for (band, rows) in drawn.chunks_mut(w as usize * 32).enumerate() {
+                    l.draw(rows, w, band as u32 * 32);
+                }
+                for (i, (&bg, &p)) in background.iter().zip(&drawn).enumerate() {
+                    let (x, y) = (i as u32 % w, i as u32 / w);
+                    let shadow = l.coverage(x, y, SHADOW_OFFSET) * SHADOW_ALPHA * l.alpha;
+                    let ink = l.coverage(x, y, 0.0) * l.alpha;
+                    let want = if shadow > 0.0 || ink > 0.0 { blend(bg, l.rgb, shadow, ink) } else { bg };
+                    let step = unpack(p).iter().zip(unpack(want)).map(|(&a, b)| (a as i32 - b as i32).abs()).max().unwrap();
+                    assert!(step <= 1, "cell {cell} at ({left}, {top}), pixel ({x}, {y}): {p:06x} against {want:06x}");
                 }
             }
         }
