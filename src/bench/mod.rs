@@ -122,37 +122,41 @@ struct Tally {
     max_abs: u32,
     off: f64,
     flip_sum: f64,
+    /// The configuration's last render, for [`Tally::measure`].
+    image: Vec<u32>,
 }
 
 impl Tally {
     fn new(settings: Option<Settings>) -> Tally {
-        Tally { settings, rung: None, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0 }
+        Tally { settings, rung: None, times: Vec::new(), stats: Stats::default(), total_s: 0.0, psnr_sum: 0.0, psnr_worst: f64::INFINITY, max_abs: 0, off: 0.0, flip_sum: 0.0, image: Vec::new() }
     }
 
     /// Times one render of `(scene, texts)` (from `Frame::new` on) into
-    /// `buffer`; with `measure`, also its error against `reference`.
-    fn render(&mut self, (scene, texts): &SceneTexts, config: &Config, buffer: &mut [u32], reference: &[u32], measure: bool, with_flip: bool) {
+    /// the tally's image.
+    fn render(&mut self, (scene, texts): &SceneTexts, config: &Config) {
         let (w, h) = (config.width, config.height);
+        self.image.resize((w * h) as usize, 0);
         let start = Instant::now();
         let frame = Frame::new(scene, texts, w, h);
         let s = match self.settings {
-            Some(s) => render::render(&frame, &s, buffer),
-            None => render::render_reference(&frame, &Settings::default(), buffer),
+            Some(s) => render::render(&frame, &s, &mut self.image),
+            None => render::render_reference(&frame, &Settings::default(), &mut self.image),
         };
         let dt = start.elapsed().as_secs_f64();
         self.times.push(dt * 1e3);
         self.total_s += dt;
         self.stats.add(&s);
-        if !measure {
-            return;
-        }
-        let e = image::compare(buffer, reference);
+    }
+
+    /// The error of the last render against `reference`.
+    fn measure(&mut self, config: &Config, reference: &[u32], with_flip: bool) {
+        let e = image::compare(&self.image, reference);
         self.psnr_sum += e.psnr.min(99.0);
         self.psnr_worst = self.psnr_worst.min(e.psnr);
         self.max_abs = self.max_abs.max(e.max_abs);
         self.off += e.off_by_more_than_2;
         if with_flip && self.settings.is_some() {
-            self.flip_sum += flip(buffer, reference, w, h);
+            self.flip_sum += flip(&self.image, reference, config.width, config.height);
         }
     }
 
@@ -293,16 +297,22 @@ fn measure(timeline: &Timeline, song: &Song, config: &Config, squares: &[u32], q
     let mut tallies = tallies(config, squares);
     // Render by render, every configuration in turn: the machine's speed
     // drifts over a run, and this way each configuration sees the same
-    // drift, so their ratios hold.
+    // drift, so their ratios hold. Errors are measured after a moment's
+    // renders: a render right after the comparison on one thread would
+    // start on idle cores, which on this project's machine added about
+    // 2 ms to a frame (docs/performance.md, "The bench's renders back to
+    // back").
     let mut reference = vec![0; (config.width * config.height) as usize];
-    let mut buffer = reference.clone();
     for &t in &config.times {
         let m = shown_at(timeline, song, config, t);
         render::render_reference(&Frame::new(&m.0, &m.1, config.width, config.height), &Settings::default(), &mut reference);
-        for repeat in 0..repeats {
+        for _ in 0..repeats {
             for tally in &mut tallies {
-                tally.render(&m, config, &mut buffer, &reference, repeat + 1 == repeats, with_flip);
+                tally.render(&m, config);
             }
+        }
+        for tally in &mut tallies {
+            tally.measure(config, &reference, with_flip);
         }
     }
     tallies
@@ -409,7 +419,8 @@ fn markdown(rows: &[Row], synth: &SynthSpeed, quick: bool, command: &str) -> Str
     let _ = writeln!(s, "every moment and repeat; errors are against the per-pixel reference of the same");
     let _ = writeln!(s, "moment, rendered in the same run. The configurations of a scene and size take");
     let _ = writeln!(s, "turns render by render, so that the machine's drift over the run touches them");
-    let _ = writeln!(s, "alike. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
+    let _ = writeln!(s, "alike; the errors of a moment's last renders are measured after them, so that");
+    let _ = writeln!(s, "renders run back to back. Intro moments: one per second (t = 0.5, 1.5, ...).\n");
     let _ = writeln!(s, "The soundtrack: {}, its 16-bit PCM included.\n", synth.line().trim_start_matches("synth: "));
     let _ = writeln!(s, "| scene | size | square | rule | frames | median ms | p95 ms | points/pixel | primary Mrays/s | shadow Mrays/s | reflected Mrays/s | refracted Mrays/s | total Mrays/s | PSNR mean dB | PSNR worst dB | max abs err | pixels off > 2/255 | ꟻLIP mean |");
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
