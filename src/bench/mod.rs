@@ -298,9 +298,9 @@ fn measure(timeline: &Timeline, song: &Song, config: &Config, squares: &[u32], q
     // Render by render, every configuration in turn: the machine's speed
     // drifts over a run, and this way each configuration sees the same
     // drift, so their ratios hold. Errors are measured after a moment's
-    // renders: a render right after the comparison on one thread would
-    // start on idle cores, which on this project's machine added about
-    // 2 ms to a frame (docs/performance.md, "The bench's renders back to
+    // renders: on this project's machine a render right after the
+    // comparison took 1.5 to 4.7 ms longer at 1080p, one after as long
+    // asleep did not (docs/performance.md, "The bench's renders back to
     // back").
     let mut reference = vec![0; (config.width * config.height) as usize];
     for &t in &config.times {
