@@ -39,8 +39,8 @@ const RAISE_AFTER: u32 = 10;
 /// measured at 1920x1080 over the intro (docs/performance.md, "The textured
 /// fill through mirrors and glass", for rungs 2, 3, 5 and 6 "The ladder
 /// retuned", for rung 11 "A rung at square 16"; rung 9 of then left out in
-/// "Rung 9 left out").
-const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.81, 0.70, 0.586, 0.52, 0.46, 0.376, 0.348, 0.292, 0.240, 0.205];
+/// "Rung 9 left out"; rung 4 in "Rung 4 split finer").
+const RUNG_COST: [f32; LADDER.len()] = [1.0, 0.969, 0.81, 0.70, 0.57, 0.52, 0.46, 0.376, 0.348, 0.292, 0.240, 0.205];
 /// Share of a frame's cost that does not shrink with the scale, the prior of
 /// the steps of [`Steps::Scales`]: rung 0 at scale 0.7 costs 0.78 of scale 1
 /// (the squares grow relative to the scene, so more of them split).

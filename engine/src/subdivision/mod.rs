@@ -276,8 +276,8 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// the intro: docs/performance.md, "A ladder of quality", "The layered
 /// fill", "Splitting where the weak layer varies" and "The textured fill
 /// through mirrors and glass"; rungs 2, 3, 5 and 6 were retuned in "The ladder
-/// retuned". Rungs 5 to 11 have a weak layer, split where it varies at
-/// rungs 5, 6 and 7; rung 11 is rung 10 at square 16 ("A rung at square
+/// retuned", rung 4 in "Rung 4 split finer". Rungs 4 to 11 have a weak
+/// layer, split where it varies at rungs 4 to 7; rung 11 is rung 10 at square 16 ("A rung at square
 /// 16"); from rung 7 the textured fill follows rays bent by glass (over 4
 /// pixels at rung 7, 8 below), which costs 0.4 to 0.9 dB over the intro for
 /// 7 to 10 % less time. The rungs with a depth cap of 4 and with hard span
@@ -299,11 +299,15 @@ pub const LADDER: [Quality; 12] = {
         // ladder retuned").
         rung([HARD_SPAN, 8, 0], W, D, 0.05, NO_WEAK),
         rung([HARD_SPAN, 8, 0], W, D, 0.1, NO_WEAK),
-        rung([HARD_SPAN, 8, 0], W, D, 0.2, NO_WEAK),
         // A weak layer below 0.3, not 0.5: 1.2 dB more for 2 % more time,
         // and more than the ray weight 0.05 with soft weak paths, which it
-        // replaces, for less time; split at a spread of 0.04, then 0.08
-        // (docs/performance.md, "The ladder retuned").
+        // replaces, for less time; split at a spread of 0.02, 0.04, then
+        // 0.08 (docs/performance.md, "The ladder retuned"). At 0.02 it
+        // replaces the hard features of paths under 0.2 soft: the same time
+        // over the intro for 4 dB more in the worst frame, and in the glass
+        // approach, where that cost what 0.04 does, 2.8 dB more ("Rung 4
+        // split finer").
+        rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.02)),
         rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.04)),
         rung([HARD_SPAN, 8, 0], W, D, 0.0, weak_split(0.3, 0.08)),
         rung([HARD_SPAN, 8, 4], W, D, 0.0, weak_split(0.5, 0.16)),
