@@ -8,7 +8,8 @@ use crate::scene::light_id;
 use crate::features::MISS_ID;
 use crate::shapes::{crosses_sphere, hit_rect, hit_sphere, hit_sphere_wide, meets_ball};
 use crate::simd::{Mask, Real};
-use crate::vec::Ray;
+use crate::vec::{Ray, V3};
+use glam::Vec3;
 
 impl Tracer {
     /// Closest hit among objects and visible lights: distance and id per lane.
@@ -49,10 +50,11 @@ impl Tracer {
         (t, id)
     }
 
-    /// Fraction of light reaching the end of each shadow ray (lights do not
-    /// occlude; glass lets its refraction coefficient through).
+    /// Fraction of light reaching the end of each shadow ray, towards the
+    /// light at `light` (lights do not occlude; glass lets its refraction
+    /// coefficient through).
     #[inline(always)]
-    pub(super) fn transmittance<R: Real>(&self, ray: &Ray<R>, t_max: R, active: R::M) -> R {
+    pub(super) fn transmittance<R: Real>(&self, ray: &Ray<R>, light: Vec3, t_max: R, active: R::M) -> R {
         let zero = R::splat(0.0);
         let mut tr = R::select(active, R::splat(1.0), zero);
         if (meets_ball(ray, &self.bound, t_max) & active).any() {
@@ -68,6 +70,14 @@ impl Tracer {
             tr = R::select(m & ts.lt(t_max), tr * R::splat(s.transmit), tr);
         }
         for r in self.rects.iter() {
+            // A segment to the light meets its plane only from the plane's
+            // other side: between walls lit from inside, no shadow ray can,
+            // though half of them head for a wall and pass the light first.
+            let light_side = r.rect.normal.dot(light - r.rect.center);
+            let towards = V3::splat(r.rect.normal).dot(V3::splat(r.rect.center) - ray.origin);
+            if !((towards * R::splat(light_side)).ge(zero) & tr.gt(zero)).any() {
+                continue;
+            }
             let (ts, m) = hit_rect(ray, &r.rect);
             tr = R::select(m & ts.lt(t_max), tr * R::splat(r.transmit), tr);
             if !tr.gt(zero).any() {

@@ -237,7 +237,7 @@ impl Tracer {
             let seen = facing & (!diffuse.eq(zero) | v_dot_r.gt(cos_specular));
             let tr = if seen.any() {
                 stats.shadow += seen.bits().count_ones() as u64;
-                self.transmittance(&Ray { origin: outward, dir: l }, dist, seen)
+                self.transmittance(&Ray { origin: outward, dir: l }, light.position, dist, seen)
             } else {
                 zero
             };

@@ -122,6 +122,27 @@ fn opaque_shadows_are_hard_and_shadows_through_glass_soft() {
 }
 
 #[test]
+fn bounded_planes_shadow_from_either_side_and_walls_beside_the_light_do_not() {
+    // A floor under a light, a square roof between them (its normal up or
+    // down: a shadow ray meets it from either side), and a wall at x = -2
+    // that the shadow ray from x = -1 heads for but ends before.
+    let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
+    let wall = Shape::Plane { center: Vec3::new(-2.0, 2.0, 0.0), normal: Vec3::X, size: Vec2::splat(8.0) };
+    let plain = Material { specular: 0.0, ..matte() };
+    let lights = [light(Vec3::new(-1.8, 4.0, 0.0))];
+    let eye = Vec3::new(0.0, 1.0, -3.0);
+    for normal in [Vec3::Y, -Vec3::Y] {
+        let roof = Shape::Plane { center: Vec3::new(2.0, 2.0, 0.0), normal, size: Vec2::splat(1.0) };
+        let t = Tracer::new(&scene(&[(floor, plain), (wall, plain), (roof, plain)], &lights), 8, 8);
+        let state = |x: f32| t.trace_ray(eye, Vec3::new(x, 0.0, 0.0) - eye).1.lights & 3;
+        // The roof's shadow on the floor spans x = 4.8 to 6.8.
+        assert_eq!(state(5.8), LIGHT_SHADOW, "roof with normal {normal} shadows the floor");
+        assert_eq!(state(4.0), LIGHT_LIT, "past the roof's shadow (normal {normal})");
+        assert_eq!(state(-1.0), LIGHT_LIT, "the wall beside the light casts no shadow (normal {normal})");
+    }
+}
+
+#[test]
 fn no_shadow_ray_where_a_light_cannot_show() {
     // A plane without a diffuse term shows a light only in its highlight.
     let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
