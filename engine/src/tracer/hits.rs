@@ -11,6 +11,12 @@ use crate::simd::{Mask, Real};
 use crate::vec::{Ray, V3};
 use glam::Vec3;
 
+/// The shadow cone test's margins: its `(|axis| cos θ)²` times `1 - 1e-4`
+/// (the cosine lowered by 5e-5, a hundred times the rounding of `dir·axis`)
+/// with the radius grown by a thousandth, as for the ball around the
+/// spheres: no lane that [`crosses_sphere`] finds crossing is culled.
+const SHADOW_CONE_MARGIN: [f32; 2] = [1.0 - 1e-4, 1.001 * 1.001];
+
 impl Tracer {
     /// Closest hit among objects and visible lights: distance and id per lane.
     /// Primary packets pass the pixel rectangle they cover: objects whose
@@ -59,6 +65,19 @@ impl Tracer {
         let mut tr = R::select(active, R::splat(1.0), zero);
         if (meets_ball(ray, &self.bound, t_max) & active).any() {
             for s in self.spheres.iter() {
+                // Only points in the cone from the light around the sphere
+                // can be in its shadow: `-dir·axis` at least the distance to
+                // where the cone touches it, |axis| cos θ (here squared and
+                // widened, so that no rounding culls a lane that crosses).
+                let axis = s.center - light;
+                let (axis_sq, [widen, grow]) = (axis.length_squared(), SHADOW_CONE_MARGIN);
+                let edge_sq = axis_sq * widen - s.radius_sq * grow;
+                if edge_sq > 0.0 {
+                    let away = V3::splat(axis).dot(ray.dir);
+                    if !((away * away).gt(R::splat(edge_sq)) & away.lt(zero) & tr.gt(zero)).any() {
+                        continue;
+                    }
+                }
                 tr = R::select(crosses_sphere(ray, s.center, s.radius_sq, t_max), tr * R::splat(s.transmit), tr);
                 if !tr.gt(zero).any() {
                     return tr;

@@ -143,6 +143,51 @@ fn bounded_planes_shadow_from_either_side_and_walls_beside_the_light_do_not() {
 }
 
 #[test]
+fn the_shadow_cone_culls_no_lane_that_crosses_a_sphere() {
+    // Seeded spheres and lights over five magnitudes (radii below
+    // `WIDE_RADIUS`, whose spheres are tested in f64); shadow rays from points
+    // anywhere around, and from points a hair inside and outside the cone
+    // from the light that touches the sphere: the light let through is what
+    // `crosses_sphere` alone gives, lane by lane.
+    let mut rng = crate::test_support::Rng(0x5eed_c0de);
+    let opaque = Material { refraction: 0.0, ..matte() };
+    let mut near_edge = 0;
+    for round in 0..600 {
+        let scale = libm::pow(10.0, rng.range(-2.0, 3.0));
+        let center = rng.direction() * scale * rng.range(0.0, 3.0);
+        let radius = scale * rng.range(0.05, 1.0);
+        let light_at = center + rng.direction() * radius * rng.range(1.01, 40.0);
+        let (c, l) = (center.as_vec3(), light_at.as_vec3());
+        let s = scene(&[(sphere(c, radius as f32), opaque)], &[light(l)]);
+        let t = Tracer::new(&s, 8, 8);
+        let points: [Vec3; LANES] = core::array::from_fn(|k| {
+            if (round + k) % 2 == 0 {
+                return (center + rng.direction() * scale * rng.range(0.0, 6.0)).as_vec3();
+            }
+            // On the cone: a tangent direction from the light, turned by up
+            // to a millionth of a radian either way, beyond the sphere.
+            let axis = (center - light_at).normalize();
+            let side = axis.cross(rng.direction()).normalize();
+            let theta = libm::asin(radius / (center - light_at).length()) + rng.range(-1e-6, 1e-6);
+            let dir = axis * libm::cos(theta) + side * libm::sin(theta);
+            near_edge += 1;
+            (light_at + dir * (center - light_at).length() * rng.range(1.0, 3.0)).as_vec3()
+        });
+        let to_light = points.map(|p| l - p);
+        let ray = Ray { origin: V3::<Portable>::gather(|k| points[k]), dir: V3::gather(|k| to_light[k].normalize()) };
+        let t_max = Portable::gather(|k| to_light[k].length());
+        let all = Portable::splat(0.0).eq(Portable::splat(0.0));
+        let got = t.transmittance(&ray, l, t_max, all).to_array();
+        let crosses = crate::shapes::crosses_sphere(&ray, c, radius as f32 * radius as f32, t_max).bits();
+        for k in 0..LANES {
+            let want = if crosses >> k & 1 != 0 { 0.0 } else { 1.0 };
+            assert_eq!(got[k], want, "round {round} lane {k}: point {} light {l} sphere {c} r {radius}", points[k]);
+        }
+    }
+    assert!(near_edge > 2000, "{near_edge} points near the cone's edge");
+}
+
+#[test]
 fn no_shadow_ray_where_a_light_cannot_show() {
     // A plane without a diffuse term shows a light only in its highlight.
     let floor = Shape::Plane { center: Vec3::ZERO, normal: Vec3::Y, size: Vec2::splat(20.0) };
