@@ -5,7 +5,7 @@
 use super::scratch::{Queued, Scratch, Square};
 use super::{classify, edge_agrees, mean_rgb, weak_varies, Fill, Settings, GRID, POINT_MARK};
 use crate::features::Sample;
-use crate::simd::Real;
+use crate::simd::{Real, LANES};
 use crate::tracer::{Layer, Stats, Tracer};
 
 /// Corner coordinates along one axis of a block, into `out`: multiples of
@@ -47,13 +47,20 @@ impl Refiner<'_> {
     pub(super) fn render<R: Real>(&mut self, grid_w: usize, grid_h: usize, carried: bool, s: &mut Scratch, stats: &mut Stats) {
         s.begin_block(carried);
         let square = self.settings.square_side() as usize;
-        // Level 0: the corners of every square.
+        // Level 0: the corners of every square, in tiles of two rows by
+        // half a packet of columns (past the carried column, traced
+        // already), so that a packet's rays start close together.
         let (mut xs, mut ys) = ([0; GRID], [0; GRID]);
         let (nx, ny) = (corners(grid_w, square, &mut xs), corners(grid_h, square, &mut ys));
         let mut n_todo = 0;
-        for &gy in &ys[..ny] {
-            for &gx in &xs[..nx] {
-                s.want(gx as usize, gy as usize, &mut n_todo);
+        let first = (carried as usize).min(nx - 1);
+        for rows in ys[..ny].chunks(2) {
+            for cols in xs[first..nx].chunks(LANES / 2) {
+                for &gy in rows {
+                    for &gx in cols {
+                        s.want(gx as usize, gy as usize, &mut n_todo);
+                    }
+                }
             }
         }
         let mut n_squares = 0;
