@@ -277,8 +277,8 @@ const fn weak_split(weak_below: f32, weak_spread: f32) -> [f32; 2] {
 /// fill", "Splitting where the weak layer varies" and "The textured fill
 /// through mirrors and glass"; rungs 2, 3, 5 and 6 were retuned in "The ladder
 /// retuned", rung 4 in "Rung 4 split finer". Rungs 4 to 11 have a weak
-/// layer, split where it varies at rungs 4 to 7; rung 11 is rung 10 at square 16 ("A rung at square
-/// 16"); from rung 7 the textured fill follows rays bent by glass (over 4
+/// layer, split where it varies at rungs 4 to 7; rung 11 is rung 10 at
+/// square 16 ("A rung at square 16"); from rung 7 the textured fill follows rays bent by glass (over 4
 /// pixels at rung 7, 8 below), which costs 0.4 to 0.9 dB over the intro for
 /// 7 to 10 % less time. The rungs with a depth cap of 4 and with hard span
 /// 2 alone that the layered fill left out had more error than the rungs 6
